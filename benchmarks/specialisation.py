@@ -98,7 +98,7 @@ def scene_features(args, dp, out: Path) -> list[dict]:
 
 
 def _measure(name, case, dp, args, overrides, out, comm=None) -> dict:
-    r = measure(case, dp, args.threads, args.steps, args.repeat, overrides, out / "run", comm=comm)
+    r, = measure(case, dp, [args.threads], args.steps, args.repeat, overrides, out / "run", comm=comm)
     r["variant"] = name
     print(f"{name:38s} interaction {r['interaction_s']:.3f} s/step, {r['seconds_per_step']:.3f} s/step total, "
           f"{r['pair_interactions_per_s']:.3g} pairs/s", flush=True)

@@ -3,8 +3,9 @@ pair interactions per second, memory per particle, at 1 and 2 threads.
 
     python benchmarks/throughput.py --particles 100000 1000000 --threads 1 2 --steps 5 --repeat 3
 
-Each configuration runs `--repeat` times (after a warm-up step that also compiles); the table gives
-the median. Pair interactions are counted inside the support (a wall particle counts fluid
+Each particle count is one simulation; its thread counts take turns within each of `--repeat` rounds
+(after a warm-up step each, which also compiles), so load from elsewhere on a shared machine hits them
+alike. The table gives medians, and the speed-up is the median of ratios measured back to back. Pair interactions are counted inside the support (a wall particle counts fluid
 neighbours only, as the kernel does), so pairs/s measures useful work, not scanned candidates.
 """
 
@@ -38,49 +39,72 @@ def dp_for(case_name: str, target: int, overrides) -> float:
     return dp
 
 
-def measure(case_name, dp, threads, steps, repeat, overrides, out, comm=None):
+def _timed_steps(sim, steps, first_step):
+    """Seconds per step of `steps` steps, with the right-hand side's phase times per step."""
+    tm = sim.rhs.times
+    tm.neighbours = tm.halo = tm.interaction = 0.0
+    tm.evaluations = 0
+    t0 = time.perf_counter()
+    for k in range(steps):
+        sim.integrator.step(sim.ps, 0.0, first_step + k)
+    wall = time.perf_counter() - t0
+    return dict(wall=wall / steps, neighbours=tm.neighbours / steps, interaction=tm.interaction / steps,
+                halo=tm.halo / steps, evaluations=tm.evaluations / steps)
+
+
+def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=None):
+    """One row per thread count. The thread counts take turns within each repeat on the same simulation,
+    so a burst of load from elsewhere on a shared machine hits them alike, and the speed-up over the
+    first thread count is the median of ratios measured back to back."""
     case, text = load_case(case_name, overrides + [f"numerics.dp={dp!r}", "run.vtu=false"])
-    numba.set_num_threads(threads)
     sim = Simulation(case, text, out, comm=comm, log=lambda s: None)
     sim._prepare_output(append=False)
-    integ = sim.integrator
-    integ.step(sim.ps, 0.0, 0)  # warm-up (compiles on a cold cache)
+    step = 0
+    for threads in thread_counts:  # warm-up (compiles on a cold cache, starts each thread pool)
+        numba.set_num_threads(threads)
+        sim.integrator.step(sim.ps, 0.0, step)
+        step += 1
     pairs, scanned = pair_counts(sim.rhs, sim.ps)
-    runs = []
+    runs = {t: [] for t in thread_counts}
     for _ in range(repeat):
-        tm = sim.rhs.times
-        tm.neighbours = tm.halo = tm.interaction = 0.0
-        tm.evaluations = 0
-        t0 = time.perf_counter()
-        for k in range(steps):
-            integ.step(sim.ps, 0.0, k + 1)
-        wall = time.perf_counter() - t0
-        runs.append(dict(wall=wall / steps, neighbours=tm.neighbours / steps, interaction=tm.interaction / steps,
-                         halo=tm.halo / steps, evaluations=tm.evaluations / steps))
-    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+        for threads in thread_counts:
+            numba.set_num_threads(threads)
+            runs[threads].append(_timed_steps(sim, steps, step))
+            step += steps
     # memory of a step: the state plus the peak of what a step allocates on top (numpy reports to tracemalloc)
     state = sim.ps.nbytes()
     tracemalloc.start()
-    integ.step(sim.ps, 0.0, steps + 1)
+    sim.integrator.step(sim.ps, 0.0, step)
     step_peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     n = len(sim.ps)
-    integration = med["wall"] - med["neighbours"] - med["interaction"] - med["halo"]
-    evals = med["evaluations"]
-    return {
-        "case": case_name, "dim": case.dim, "n_particles": n, "n_fluid": int((sim.ps["kind"] == 0).sum()),
-        "dp": dp, "h_over_dp": case.h / dp, "threads": threads, "steps": steps, "repeat": repeat,
-        "neighbours_per_particle": pairs / n, "culled_fraction": 1 - pairs / max(scanned, 1),
-        "seconds_per_step": med["wall"], "neighbour_search_s": med["neighbours"], "interaction_s": med["interaction"],
-        "integration_s": integration, "halo_s": med["halo"],
-        "particle_steps_per_s": n / med["wall"],
-        "pair_interactions_per_s": pairs * evals / med["interaction"],
-        "pair_interactions_per_s_per_thread": pairs * evals / med["interaction"] / threads,
-        "state_bytes_per_particle": state / n,
-        "step_bytes_per_particle": (state + step_peak) / n,
-        "peak_rss_bytes_per_particle": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / n,
-        "all_runs_s_per_step": [r["wall"] for r in runs],
-    }
+    base = thread_counts[0]
+    rows = []
+    for threads in thread_counts:
+        med = {k: statistics.median(r[k] for r in runs[threads]) for k in runs[threads][0]}
+        integration = med["wall"] - med["neighbours"] - med["interaction"] - med["halo"]
+        evals = med["evaluations"]
+        speedup = statistics.median(a["wall"] / b["wall"] for a, b in zip(runs[base], runs[threads]))
+        rows.append({
+            "case": case_name, "dim": case.dim, "n_particles": n, "n_fluid": int((sim.ps["kind"] == 0).sum()),
+            "dp": dp, "h_over_dp": case.h / dp, "threads": threads, "steps": steps, "repeat": repeat,
+            "neighbours_per_particle": pairs / n, "culled_fraction": 1 - pairs / max(scanned, 1),
+            "seconds_per_step": med["wall"], "neighbour_search_s": med["neighbours"],
+            "interaction_s": med["interaction"], "integration_s": integration, "halo_s": med["halo"],
+            "particle_steps_per_s": n / med["wall"],
+            "pair_interactions_per_s": pairs * evals / med["interaction"],
+            "pair_interactions_per_s_per_thread": pairs * evals / med["interaction"] / threads,
+            f"speedup_over_{base}_threads": speedup,
+            "state_bytes_per_particle": state / n,
+            "step_bytes_per_particle": (state + step_peak) / n,
+            "peak_rss_bytes_per_particle": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / n,
+            "all_runs_s_per_step": [r["wall"] for r in runs[threads]],
+        })
+    return rows
+
+
+def _speedup(row):
+    return next(v for k, v in row.items() if k.startswith("speedup_over_"))
 
 
 def main(argv=None):
@@ -98,25 +122,26 @@ def main(argv=None):
     rows = []
     for target in args.particles:
         dp = dp_for(args.case, target, args.set)
-        for th in args.threads:
-            r = measure(args.case, dp, th, args.steps, args.repeat, args.set, out / f"run-{target}-{th}")
+        for r in measure(args.case, dp, args.threads, args.steps, args.repeat, args.set, out / f"run-{target}"):
             rows.append(r)
-            print(f"N={r['n_particles']:>8d} threads={th} neighbours={r['neighbours_per_particle']:.0f} "
+            print(f"N={r['n_particles']:>8d} threads={r['threads']} neighbours={r['neighbours_per_particle']:.0f} "
                   f"s/step={r['seconds_per_step']:.3f} (search {r['neighbour_search_s']:.3f}, "
                   f"interaction {r['interaction_s']:.3f}, integration {r['integration_s']:.3f}) "
                   f"particle-steps/s={r['particle_steps_per_s']:.3g} pairs/s={r['pair_interactions_per_s']:.3g} "
-                  f"({r['pair_interactions_per_s_per_thread']:.3g}/thread) bytes/particle: state {r['state_bytes_per_particle']:.0f}, "
+                  f"({r['pair_interactions_per_s_per_thread']:.3g}/thread) speed-up {_speedup(r):.2f}x "
+                  f"bytes/particle: state {r['state_bytes_per_particle']:.0f}, "
                   f"during a step {r['step_bytes_per_particle']:.0f} "
                   f"(peak RSS of the process {r['peak_rss_bytes_per_particle']:.0f})", flush=True)
     (out / "throughput.json").write_text(json.dumps(rows, indent=2))
     lines = ["| particles | threads | neighbours | s/step | search s | interaction s | integration s | "
-             "particle-steps/s | pairs/s | pairs/s/thread | state B/particle | step B/particle | peak RSS B/particle |",
-             "|" + "---|" * 13]
+             "particle-steps/s | pairs/s | pairs/s/thread | speed-up | state B/particle | step B/particle | "
+             "peak RSS B/particle |",
+             "|" + "---|" * 14]
     for r in rows:
         lines.append(f"| {r['n_particles']} | {r['threads']} | {r['neighbours_per_particle']:.0f} | "
                      f"{r['seconds_per_step']:.3f} | {r['neighbour_search_s']:.3f} | {r['interaction_s']:.3f} | "
                      f"{r['integration_s']:.3f} | {r['particle_steps_per_s']:.3g} | {r['pair_interactions_per_s']:.3g} | "
-                     f"{r['pair_interactions_per_s_per_thread']:.3g} | {r['state_bytes_per_particle']:.0f} | "
+                     f"{r['pair_interactions_per_s_per_thread']:.3g} | {_speedup(r):.2f} | {r['state_bytes_per_particle']:.0f} | "
                      f"{r['step_bytes_per_particle']:.0f} | {r['peak_rss_bytes_per_particle']:.0f} |")
     (out / "throughput.md").write_text("\n".join(lines) + "\n")
     return rows

@@ -66,7 +66,7 @@ def main(argv=None):
     dt = fluid_dt(args.fluid_dp, WING_PRESETS[args.wing].span)
     solid = structure_step_seconds(args.wing, args.element, dt, args.steps, args.repeat)
     dp = dp_for("dam-break-3d", args.fluid_particles, [])
-    fluid = measure("dam-break-3d", dp, args.threads, 3, args.repeat, [], out / "fluid")
+    fluid, = measure("dam-break-3d", dp, [args.threads], 3, args.repeat, [], out / "fluid")
     ratio = solid["seconds_per_step"] / fluid["seconds_per_step"]
     result = {"wing": args.wing, "element_size": args.element, "fluid_dt": dt, "structure": solid,
               "fluid": {k: fluid[k] for k in ("n_particles", "threads", "seconds_per_step", "all_runs_s_per_step")},

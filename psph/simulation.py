@@ -221,13 +221,17 @@ class Simulation:
         last_checkpoint = wall0
         status, message = "completed", ""
         last_good = None
+        steady = []  # wall seconds of each step's compute after the first, output and rebalancing left out
         try:
             while not self._done(start_step):
                 last_good = (self.t, self.step_index, {k: self.ps[k].copy() for k in ("pos", "vel", "rho", "gid")})
+                step_t0 = time.perf_counter()
                 dt = self.integrator.step(self.ps, self.t, self.step_index)
                 self.t += dt
                 self.step_index += 1
                 self.guard.check(self.ps, self.step_index, self.t, dt)
+                if self.step_index - start_step > 1:  # the first step also loads the cached kernels
+                    steady.append(time.perf_counter() - step_t0)
                 if self.t >= self.next_series or self.series_interval == 0:
                     row = self._diagnostics()
                     row["dt"] = dt
@@ -256,6 +260,7 @@ class Simulation:
             self.write_snapshot()
             self.write_checkpoint()
             self.pairs_sampled.append(self._pair_count())
+        self.steady_seconds_per_step = float(np.median(steady)) if steady else None
         summary = self._summary(status, message, wall, start_step)
         if self.root:
             write_summary(self.out, summary)
@@ -342,6 +347,7 @@ class Simulation:
             "h": self.case.h, "steps": steps, "total_steps": self.step_index, "t_end": self.t,
             "wall_seconds": wall,
             "particle_steps_per_second": steps * self.n_total / wall if wall > 0 else 0.0,
+            "steady_seconds_per_step": self.steady_seconds_per_step,
             "peak_memory_bytes": int(self.dec.sum(peak)),
             "state_bytes_per_particle": state_bytes / max(self.n_total, 1),
             "peak_bytes_per_particle": self.dec.sum(peak) / max(self.n_total, 1),

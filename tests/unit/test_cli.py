@@ -99,6 +99,8 @@ def test_short_run_summary(short_run):
     assert summary["n_particles"] > 0
     assert summary["t_end"] > 0 and summary["wall_seconds"] > 0
     assert summary["particle_steps_per_second"] > 0 and summary["peak_memory_bytes"] > 0
+    # the steady step time leaves out the first step (kernel loading) and the output: 4 of them fit the wall time
+    assert 0 < 4 * summary["steady_seconds_per_step"] < summary["wall_seconds"]
     assert isinstance(summary["metrics"], dict) and summary["metrics"]
 
 
