@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from benchmarks.common import plot_runtime_against_error
+from psph.launch import on_ranks
 
 # case: (spacings, quick spacings, error metrics; the first one orders the plot)
 STUDIES = {
@@ -47,8 +48,7 @@ def run_case(case, dp, ranks, out, t_end=None, steps=None, timeout=3600, extra=(
     if steps:
         cmd += ["--steps", str(steps)]
     cmd += list(extra)
-    if ranks > 1:
-        cmd = [_mpiexec(), "-n", str(ranks)] + cmd
+    cmd = on_ranks(ranks, cmd)
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
@@ -72,11 +72,6 @@ def _run_figures(s: dict) -> dict:
                 neighbours_per_particle=s.get("pairs_per_evaluation", math.nan) / max(s["n_particles"], 1),
                 peak_bytes_per_particle=s.get("peak_bytes_per_particle", math.nan),
                 **{f"{k}_s_per_step": s["phase_seconds"].get(k, 0.0) / steps for k in PHASES})
-
-
-def _mpiexec():
-    exe = Path(sys.executable).with_name("mpiexec")
-    return str(exe) if exe.exists() else "mpiexec"
 
 
 def observed_orders(dps, errors):

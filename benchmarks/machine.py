@@ -11,14 +11,22 @@ as two single-threaded processes at once against one alone:
   does. It scales 2x only on two real cores; on two hardware threads of one core (which a virtual
   machine does not show) or a host that shares or throttles them it scales less, and no code that is
   bound by floating-point throughput can scale past it.
+
+Then psph's own pair kernel, free of any parallel code: one single-threaded process stepping the 3D dam
+break (`benchmarks.throughput`) alone, against two such processes at once. They share nothing but the
+machine (cores, caches, memory, clock), so their combined throughput is the ceiling that 2 threads or
+2 ranks of psph can reach on it; whatever falls short of it is psph's parallel overhead.
 """
 
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -85,13 +93,48 @@ def processes_speedup(loop, repeat=3):
     return 2 * alone / together, alone, together
 
 
+def _kernel_seconds_per_step(count, particles, steps):
+    """Median seconds per step of each of `count` single-threaded dam-break processes run at once."""
+    with tempfile.TemporaryDirectory() as tmp:
+        procs = [subprocess.Popen([sys.executable, "-m", "benchmarks.throughput", "--particles", str(particles),
+                                   "--threads", "1", "--steps", str(steps), "--repeat", "3", "--out", f"{tmp}/{k}"],
+                                  stdout=subprocess.DEVNULL) for k in range(count)]
+        for p in procs:
+            p.wait()
+        return [json.loads(Path(f"{tmp}/{k}/throughput.json").read_text())[0]["seconds_per_step"]
+                for k in range(count)]
+
+
+def kernel_copies_speedup(particles=100_000, steps=4, repeat=3):
+    """Throughput of two single-threaded pair-kernel processes at once over one alone; alone and together
+    take turns, and the result is the median of the ratios."""
+    ratios, alone_s, together_s = [], [], []
+    for _ in range(repeat):
+        alone = _kernel_seconds_per_step(1, particles, steps)[0]
+        together = max(_kernel_seconds_per_step(2, particles, steps))
+        ratios.append(2 * alone / together)
+        alone_s.append(alone)
+        together_s.append(together)
+    return statistics.median(ratios), statistics.median(alone_s), statistics.median(together_s)
+
+
 def main(argv=None):
+    import argparse
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--kernel-particles", type=int, default=100_000,
+                   help="dam-break particles of the pair-kernel ceiling (0 skips it)")
+    args = p.parse_args(argv)
     for loop in LOOPS:
         s_threads, t = threads_speedup(loop)
         s_procs, alone, together = processes_speedup(loop)
         print(f"{loop} compute, 1 -> 2 numba threads: {s_threads:.2f}x ({t[1]:.2f} s -> {t[2]:.2f} s)")
         print(f"{loop} compute, 2 processes at once against 1: {s_procs:.2f}x throughput "
               f"({alone:.2f} s alone, {together:.2f} s side by side)")
+    if args.kernel_particles:
+        s_kernel, alone, together = kernel_copies_speedup(args.kernel_particles)
+        print(f"psph pair kernel ({args.kernel_particles} particles), 2 processes at once against 1: "
+              f"{s_kernel:.2f}x throughput ({alone:.3f} s/step alone, {together:.3f} s/step side by side)")
 
 
 if __name__ == "__main__":

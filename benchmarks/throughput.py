@@ -52,6 +52,22 @@ def _timed_steps(sim, steps, first_step):
                 halo=tm.halo / steps, evaluations=tm.evaluations / steps)
 
 
+def step_temporaries_bytes(sim, step_index) -> int:
+    """Peak bytes a step allocates on top of what lives before it (numpy reports to tracemalloc).
+    The state is copied under tracing first: a step that reorders the particles replaces the state's
+    arrays, and had the old ones not been traced, their release would go uncounted and the new state
+    would look like temporaries."""
+    tracemalloc.start()
+    try:
+        sim.ps.fields = {k: v.copy() for k, v in sim.ps.fields.items()}
+        before = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        sim.integrator.step(sim.ps, 0.0, step_index)
+        return tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
+
+
 def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=None):
     """One row per thread count. The thread counts take turns within each repeat on the same simulation,
     so a burst of load from elsewhere on a shared machine hits them alike, and the speed-up over the
@@ -71,12 +87,8 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
             numba.set_num_threads(threads)
             runs[threads].append(_timed_steps(sim, steps, step))
             step += steps
-    # memory of a step: the state plus the peak of what a step allocates on top (numpy reports to tracemalloc)
     state = sim.ps.nbytes()
-    tracemalloc.start()
-    sim.integrator.step(sim.ps, 0.0, step)
-    step_peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
+    step_peak = step_temporaries_bytes(sim, step)
     n = len(sim.ps)
     base = thread_counts[0]
     rows = []

@@ -5,7 +5,6 @@
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -13,16 +12,13 @@ import numpy as np
 import pytest
 
 from psph.cases import builtin_cases
+from psph.launch import psph_command
 
 TIMEOUT = 120  # s: numba start-up included
 
 
 def psph(*args, cwd=None, ranks=1) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "psph", *map(str, args)]
-    if ranks > 1:
-        mpiexec = Path(sys.executable).with_name("mpiexec")
-        cmd = [str(mpiexec if mpiexec.exists() else "mpiexec"), "-n", str(ranks)] + cmd
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd,
+    return subprocess.run(psph_command(*args, ranks=ranks), capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd,
                           env=dict(os.environ, PYTHONUNBUFFERED="1"))
 
 

@@ -16,9 +16,11 @@ import h5py
 import numpy as np
 import pytest
 
+from psph.launch import mpiexec, on_ranks, psph_command
+
 pytestmark = pytest.mark.mpi
 
-MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
+MPIEXEC = mpiexec()
 
 
 SLAB_CHECKS = Path(__file__).with_name("slab_checks.py")
@@ -49,13 +51,11 @@ t_end = 1.0
 
 
 def launch(ranks, cmd, timeout):
-    if ranks > 1:
-        cmd = [MPIEXEC, "-n", str(ranks)] + cmd
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(on_ranks(ranks, cmd), capture_output=True, text=True, timeout=timeout)
 
 
 def psph(ranks, *args, timeout=300):
-    return launch(ranks, [sys.executable, "-m", "psph", *map(str, args), "--quiet"], timeout)
+    return subprocess.run(psph_command(*args, "--quiet", ranks=ranks), capture_output=True, text=True, timeout=timeout)
 
 
 def final_state(out: Path) -> dict:

@@ -3,7 +3,6 @@ restart (bad input has its own suite in tests/bad_input)."""
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -11,14 +10,14 @@ import numpy as np
 import pytest
 
 from psph.cases import builtin_cases
+from psph.launch import psph_command
 
 BUILTINS = ("dam-break-2d", "poiseuille-2d", "taylor-green-2d", "hydrostatic-2d", "hydrostatic-3d")
 TIMEOUT = 120  # s: a few steps take ~5-10 s including numba start-up
 
 
 def psph(*args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "psph", *map(str, args)], capture_output=True, text=True,
-                          timeout=TIMEOUT, cwd=cwd)
+    return subprocess.run(psph_command(*args), capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd)
 
 
 def last_snapshot(out: Path) -> Path:
