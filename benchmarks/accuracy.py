@@ -27,10 +27,10 @@ from psph.launch import on_ranks
 STUDIES = {
     "poiseuille-2d": ([5e-5, 2.5e-5, 1.25e-5], [1e-4, 5e-5, 2.5e-5], ["velocity_linf_error", "velocity_l2_error"]),
     "taylor-green-2d": ([0.04, 0.02, 0.01], [0.05, 0.04, 0.02], ["decay_rate_error", "velocity_l1_error"]),
-    "hydrostatic-2d": ([0.1, 0.05, 0.025], [0.1, 0.05], ["pressure_max_rel_error"]),
+    "hydrostatic-2d": ([0.05, 0.0333, 0.025], [0.05, 0.04], ["pressure_max_rel_error"]),
     "dam-break-2d": ([0.05, 0.025, 0.0125], [0.05, 0.025], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
-    "hydrostatic-3d": ([0.1, 0.07, 0.05], [0.1], ["pressure_max_rel_error"]),
-    "dam-break-3d": ([0.1, 0.07, 0.05], [0.1], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
+    "hydrostatic-3d": ([0.06, 0.05, 0.04], [0.06], ["pressure_max_rel_error"]),
+    "dam-break-3d": ([0.07, 0.06, 0.05], [0.07], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
 }
 QUICK_T_END = {"poiseuille-2d": 0.3, "taylor-green-2d": 0.5, "dam-break-2d": 0.4}
 PHASES = ["neighbours", "interaction", "halo_exchange", "migration", "rebalancing", "integration_and_output"]
@@ -61,6 +61,20 @@ def run_case(case, dp, ranks, out, t_end=None, steps=None, timeout=3600, extra=(
     s = json.loads(summary.read_text())
     s["process_seconds"] = elapsed  # with interpreter start-up, imports and (cached) compilation
     return s
+
+
+def _attempt(skipped: list, case, dp, ranks, out, t_end=None, steps=None) -> dict | None:
+    """run_case, or None with the reason added to `skipped`: one run that cannot split or fails does not
+    end an hour-long benchmark, and the tables list it."""
+    try:
+        return run_case(case, dp, ranks, out, t_end, steps)
+    except CannotSplit as exc:
+        reason = str(exc)
+    except (RuntimeError, subprocess.TimeoutExpired) as exc:
+        reason = f"failed: {exc}"
+    skipped.append((case, ranks, dp, reason))
+    print(f"{case} ranks={ranks} dp={dp:.4g}: not run: {reason}", flush=True)
+    return None
 
 
 def _run_figures(s: dict) -> dict:
@@ -141,15 +155,13 @@ def main(argv=None):
         full, quick, metrics = STUDIES[case]
         dps = quick if args.quick else full
         t_end = QUICK_T_END.get(case) if args.quick else None
-        run_case(case, dps[0], 1, out / "runs" / f"{case}-warmup", t_end=None, steps=2)  # fill the compile cache
+        if _attempt(skipped, case, dps[0], 1, out / "runs" / f"{case}-warmup", steps=2) is None:  # fills the cache
+            continue
         for ranks in args.ranks:
             errors, ran = {m: [] for m in metrics}, []
             for dp in dps:
-                try:
-                    s = run_case(case, dp, ranks, out / "runs" / f"{case}-{ranks}-{dp:.4g}", t_end)
-                except CannotSplit as exc:
-                    skipped.append((case, ranks, dp, str(exc)))
-                    print(f"{case} ranks={ranks} dp={dp:.4g}: not run: {exc}", flush=True)
+                s = _attempt(skipped, case, dp, ranks, out / "runs" / f"{case}-{ranks}-{dp:.4g}", t_end)
+                if s is None:
                     continue
                 ran.append(dp)
                 for m in metrics:

@@ -30,3 +30,13 @@ def test_quick_benchmark_writes_tables(tmp_path):
     structure = list(csv.DictReader(open(tmp_path / "structure" / "structure.csv")))
     assert len({row["mesh"] for row in structure if row["case"] == "turek-hron-csm1"}) >= 3
     assert (tmp_path / "structure" / "structure.png").stat().st_size > 0
+
+
+def test_every_benchmark_resolution_is_a_valid_case():
+    """The full front runs for an hour and a half: a spacing its case refuses must fail here, at once."""
+    from benchmarks.accuracy import STUDIES
+    from benchmarks.common import load_case
+
+    for case, (full, quick, _) in STUDIES.items():
+        for dp in full + quick:
+            load_case(case, [f"numerics.dp={dp!r}"])  # raises the case's own error
