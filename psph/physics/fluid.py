@@ -131,7 +131,8 @@ def rates_kernel(sw: Switches):
     @njit(parallel=True, cache=True, error_model="numpy")
     def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, origin, cell, ncell, cell_start, prm,
               acc, drho, signal, tau_new, gradc, divr):
-        """X, V, VV: positions, velocities, viscous velocities as (dim, n) arrays (structure of arrays).
+        """X, V, VV: positions, velocities, viscous velocities as (dim, n) arrays (structure of arrays);
+        tau the SPS stress over rho^2 as (n_tau, n), so that lanes load neighbours' components contiguously.
         Results for sorted particle i go to row dest[i] of the outputs (the owned particles' order);
         signal = c_i + max_j |mu_ij|, the speed that limits the time step."""
         n = X.shape[1]
@@ -204,12 +205,12 @@ def rates_kernel(sw: Switches):
                 dr = 0.0
                 mu_max = 0.0
                 # SPS: tau_i (stored as tau / rho^2) and the velocity gradient for the next tau
-                t0 = tau[i, 0] if sps else 0.0
-                t1 = tau[i, 1] if sps else 0.0
-                t2 = tau[i, 2] if sps else 0.0
-                t3 = tau[i, 3] if sps and three else 0.0
-                t4 = tau[i, 4] if sps and three else 0.0
-                t5 = tau[i, 5] if sps and three else 0.0
+                t0 = tau[0, i] if sps else 0.0
+                t1 = tau[1, i] if sps else 0.0
+                t2 = tau[2, i] if sps else 0.0
+                t3 = tau[3, i] if sps and three else 0.0
+                t4 = tau[4, i] if sps and three else 0.0
+                t5 = tau[5, i] if sps and three else 0.0
                 gxx = 0.0
                 gxy = 0.0
                 gxz = 0.0
@@ -275,19 +276,19 @@ def rates_kernel(sw: Switches):
                             if sps:
                                 keep_sps = keep & fluid_j
                                 if three:
-                                    sxx = t0 + tau[j, 0]
-                                    sxy = t1 + tau[j, 1]
-                                    sxz = t2 + tau[j, 2]
-                                    syy = t3 + tau[j, 3]
-                                    syz = t4 + tau[j, 4]
-                                    szz = t5 + tau[j, 5]
+                                    sxx = t0 + tau[0, j]
+                                    sxy = t1 + tau[1, j]
+                                    sxz = t2 + tau[2, j]
+                                    syy = t3 + tau[3, j]
+                                    syz = t4 + tau[4, j]
+                                    szz = t5 + tau[5, j]
                                     tx = m_j * (sxx * fx + sxy * fy + sxz * fz)
                                     ty = m_j * (sxy * fx + syy * fy + syz * fz)
                                     tz = m_j * (sxz * fx + syz * fy + szz * fz)
                                 else:
-                                    sxx = t0 + tau[j, 0]
-                                    sxy = t1 + tau[j, 1]
-                                    syy = t2 + tau[j, 2]
+                                    sxx = t0 + tau[0, j]
+                                    sxy = t1 + tau[1, j]
+                                    syy = t2 + tau[2, j]
                                     tx = m_j * (sxx * fx + sxy * fy)
                                     ty = m_j * (sxy * fx + syy * fy)
                                     tz = 0.0
