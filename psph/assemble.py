@@ -177,6 +177,16 @@ class FluidRHS:
 _DUMMY1 = np.zeros(1)
 _DUMMY2 = np.zeros((1, 1))
 
+# A boundary particle's step time relative to a fluid particle's: it scans the same candidates but sums
+# only the continuity term from its fluid neighbours, 0.21-0.22 of a fluid particle's kernel time on the 3D
+# dam break (python -m benchmarks.boundary_cost), plus the sorting and integration every particle costs.
+BOUNDARY_COST = 0.25
+
+
+def pair_cost_weights(kind: np.ndarray) -> np.ndarray:
+    """Each particle's share of the pair-kernel work, for balancing slabs by work rather than by count."""
+    return np.where(kind == 0, 1.0, BOUNDARY_COST)
+
 
 def _merged(ps, ghosts, names, perm):
     """Owned and ghost rows in the merged canonical order perm (indices past the owned ones are ghosts)."""

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from psph import __version__
-from psph.assemble import FluidRHS
+from psph.assemble import FluidRHS, pair_cost_weights
 from psph.cases.build import build_particles, wall_layers
 from psph.config import Case
 from psph.decomposition import Decomposition
@@ -53,7 +53,8 @@ class Simulation:
         if restart is not None:
             self.ps = self._from_checkpoint(restart)
         else:
-            self.ps = self.dec.select_own(build_particles(case))
+            full = build_particles(case)
+            self.ps = self.dec.select_own(full, pair_cost_weights(full["kind"]))
             self._add_state_fields()
         self.n_total = int(self.dec.sum(len(self.ps)))
         self.rhs = FluidRHS(case, self.dec)
@@ -102,7 +103,8 @@ class Simulation:
         self.next_series = float(attrs["next_series"])
         self.snap_index = int(attrs["snap_index"])
         self.pvd_entries = [tuple(e) for e in json.loads(attrs.get("pvd", "[]"))]
-        self.ps = self.dec.select_own(ParticleSet(fields))
+        full = ParticleSet(fields)
+        self.ps = self.dec.select_own(full, pair_cost_weights(full["kind"]))
         self._add_state_fields()
         return self.ps
 
@@ -283,10 +285,11 @@ class Simulation:
             self.say(f"last good state (step {step}, t = {t:.6g} s) kept in {self.out / 'snapshots' / 'last_good.h5'}")
 
     def _rebalance(self):
-        imbalance = self.dec.imbalance(len(self.ps))
+        weights = pair_cost_weights(self.ps["kind"])
+        imbalance = self.dec.imbalance(weights.sum())
         if imbalance > self.case.run.rebalance_threshold:
             before = self.dec.bounds.copy()
-            self.dec.balance(self.ps["pos"][:, self.dec.axis])
+            self.dec.balance(self.ps["pos"][:, self.dec.axis], weights)
             self.dec.migrate(self.ps)
             if not np.array_equal(before, self.dec.bounds):   # a crowd the slab widths cannot split stays put
                 self.say(f"step {self.step_index}: rebalanced slabs (imbalance was {100 * imbalance:.1f} %), "

@@ -71,16 +71,17 @@ class Decomposition:
 
     # ---- ownership --------------------------------------------------------------------------
     @timed
-    def balance(self, coords: np.ndarray) -> None:
-        """Choose slab bounds so each rank owns about as many particles, cut on the neighbour grid, with every
+    def balance(self, coords: np.ndarray, weights: np.ndarray | None = None) -> None:
+        """Choose slab bounds so each rank owns about as much work, cut on the neighbour grid, with every
         slab at least a support wide (crowded particles may leave a rank none: it still runs, on ghosts).
 
-        coords: this rank's particle coordinates along the slab axis."""
+        coords: this rank's particle coordinates along the slab axis; weights: each particle's share of the
+        work (the caller's cost model; equal if None)."""
         if self.size == 1:
             return
         a = self.axis
         edges = self.lo[a] + self.cell * np.arange(int(np.ceil(self.length[a] / self.cell)) + 1)
-        local = np.histogram(np.clip(coords, edges[0], edges[-1]), bins=edges)[0]
+        local = np.histogram(np.clip(coords, edges[0], edges[-1]), bins=edges, weights=weights)[0]
         cum = np.concatenate([[0], np.cumsum(self.comm.allreduce(local))])
         cuts = np.searchsorted(cum, cum[-1] * np.arange(1, self.size) / self.size)
         outer = (self.lo[a], self.hi[a]) if self.periodic[a] else (-np.inf, np.inf)
@@ -106,21 +107,23 @@ class Decomposition:
         low, high = r * m, top - (self.size - 1 - r) * m
         return np.maximum.accumulate(np.clip(cuts, low, high) - low) + low  # cut r at least m cells above r - 1
 
-    def imbalance(self, n_local: int) -> float:
-        """max / mean of the owned particle counts, minus 1."""
+    def imbalance(self, load: float) -> float:
+        """max / mean over the ranks of `load` (the owned work, as balance weighs it), minus 1."""
         if self.size == 1:
             return 0.0
-        counts = self.comm.allgather(n_local)
+        counts = self.comm.allgather(float(load))
         return max(counts) / max(np.mean(counts), 1e-300) - 1.0
 
     def owner(self, pos: np.ndarray) -> np.ndarray:
         return np.searchsorted(self.bounds, pos[:, self.axis], side="right") - 1
 
-    def select_own(self, ps: ParticleSet) -> ParticleSet:
+    def select_own(self, ps: ParticleSet, weights: np.ndarray | None = None) -> ParticleSet:
         """From a set every rank holds in full (a fresh build or a checkpoint), keep this rank's part."""
         if self.size == 1:
             return ps
-        self.balance(ps["pos"][:, self.axis] if self.rank == 0 else np.zeros(0))
+        root = self.rank == 0
+        self.balance(ps["pos"][:, self.axis] if root else np.zeros(0),
+                     None if weights is None else (weights if root else np.zeros(0)))
         return ParticleSet(ps.take(self.owner(ps["pos"]) == self.rank))
 
     @timed

@@ -60,6 +60,20 @@ def check_relay_after_recut():
     assert COMM.allreduce(int(np.abs(came_from - dec.rank).max(initial=0)), op=MPI.MAX) == 2
 
 
+def check_weighted_balance_evens_the_work():
+    """Uniform particles whose right half weighs a quarter: each slab gets a third of the weight, to a cell."""
+    n = 30000
+    x = (np.arange(n) + 0.5) * LENGTH / n
+    weight = np.where(x < LENGTH / 2, 1.0, 0.25)
+    dec = decomposition()
+    ps = dec.select_own(particles(x), weight)
+    mine = np.where(ps["pos"][:, 0] < LENGTH / 2, 1.0, 0.25).sum()
+    per_cell = n / (LENGTH / CELL)  # the most weight one cell holds
+    assert abs(mine - weight.sum() / 3) <= per_cell, (mine, weight.sum() / 3)
+    assert dec.imbalance(mine) <= 3 * per_cell / weight.sum()
+    assert_owned_intact(dec, ps, n)
+
+
 def check_far_move_in_a_step_is_refused():
     dec = decomposition()
     ps = dec.select_own(particles(np.linspace(0.01, LENGTH - 0.01, 300)))

@@ -128,7 +128,8 @@ def test_a_rank_without_particles_runs_and_agrees(tmp_path):
 
 
 @pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec")
-@pytest.mark.parametrize("check", ["relay_after_recut", "crowd_leaves_ranks_empty", "periodic_halo_is_complete"])
+@pytest.mark.parametrize("check", ["relay_after_recut", "crowd_leaves_ranks_empty", "periodic_halo_is_complete",
+                                   "weighted_balance_evens_the_work"])
 def test_slab_invariants_on_three_ranks(check):
     r = launch(3, [sys.executable, str(SLAB_CHECKS), check], timeout=120)
     assert r.returncode == 0, r.stderr
@@ -145,9 +146,9 @@ def test_a_particle_past_the_neighbour_slab_stops_every_rank(tmp_path):
 
 @pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec")
 def test_rebalancing_keeps_results_bit_for_bit(tmp_path):
-    """A zero imbalance threshold re-cuts the slabs whenever the cut can move; with slabs stacked up the
-    collapsing column (y), it moves by step 250. The particles change owner, the results do not."""
-    args = ("dam-break-2d", "--steps", 300, "--set", "run.vtu=false", "--set", "domain.slab_axis=1")
+    """A zero imbalance threshold re-cuts the slabs whenever the cut can move; with the slabs side by side
+    along the spreading surge (x), it moves by step 350. The particles change owner, the results do not."""
+    args = ("dam-break-2d", "--steps", 400, "--set", "run.vtu=false", "--set", "domain.slab_axis=0")
     assert psph(1, *args, "--out", tmp_path / "n1").returncode == 0
     r = psph(2, *args, "--set", "run.rebalance_threshold=1e-9", "--out", tmp_path / "n2")
     assert r.returncode == 0, r.stderr
