@@ -5,10 +5,10 @@
 Each run is `mpiexec -n N psph dam-break-3d --dp DP --steps S --threads 1`, the rank counts taking
 turns --repeat times. The table gives the median steady seconds per step (summary.json's
 steady_seconds_per_step: a step's compute after the first, which also loads the kernels), the median
-wall seconds per step of the whole run for comparison, the phase split (over the whole run) rank 0 measured (neighbour search,
-interaction, halo exchange, migration, rebalancing, integration and output), halo particles as a
-fraction of owned ones, and the speed-up over one rank
-(the median of the ratios of runs made one after the other).
+wall seconds per step of the whole run for comparison, the phase split (over the whole run) rank 0
+measured (neighbour search, interaction, halo exchange, migration, rebalancing, integration and
+output), halo particles as a fraction of owned ones, and the speed-up over one rank (the median of
+the ratios of runs made one after the other).
 """
 
 from __future__ import annotations

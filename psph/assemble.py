@@ -144,7 +144,8 @@ class FluidRHS:
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
         with numba.parallel_chunksize(PARALLEL_CHUNK):  # dynamic chunks: wall and surface chunks do less work
             self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
-                        np.ascontiguousarray(arr["tau"].T) if sw.sps else _DUMMY2, grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
+                        np.ascontiguousarray(arr["tau"].T) if sw.sps else _DUMMY2,  # lanes load rows
+                        grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,
                       gradc if sw.shifting else None, divr if sw.shifting else None)

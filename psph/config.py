@@ -144,8 +144,9 @@ class Run(RunOutput):
     t_end: float = _spec(positive=True, doc="simulated end time, s")
     checkpoint_interval: float = _spec(0.0, minimum=0.0, doc="wall seconds between checkpoints "
                                                             "(0 = only at the end)")
-    rebalance_threshold: float = _spec(0.1, positive=True, doc="MPI: re-cut the slabs when the largest rank owns "
-                                                                "this fraction more than the mean")
+    rebalance_threshold: float = _spec(0.1, positive=True, doc="MPI: re-cut the slabs when the busiest rank owns "
+                                                                "this fraction more work than the mean (boundary "
+                                                                "particles weigh 0.25)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -33,7 +33,7 @@ def test_quick_benchmark_writes_tables(tmp_path):
 
 
 def test_every_benchmark_resolution_is_a_valid_case():
-    """The full front runs for an hour and a half: a spacing its case refuses must fail here, at once."""
+    """The full front runs for half an hour: a spacing its case refuses must fail here, at once."""
     from benchmarks.accuracy import STUDIES
     from benchmarks.common import load_case
 
