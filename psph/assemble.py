@@ -12,7 +12,7 @@ import numpy as np
 from psph.config import Case
 from psph.kernels import KERNELS, normalisation
 from psph.neighbours import Grid, sort_by_cell
-from psph.particles import ParticleSet, gather
+from psph.particles import ParticleSet, gather, rows_of
 from psph.physics import fluid
 from psph.physics.eos import pressure_and_sound_speed
 from psph.physics.walls import mdbc_kernel
@@ -126,9 +126,9 @@ class FluidRHS:
         if self.mdbc:
             self._wall_state(ps, arr, active, perm, cell_start)
         # the pair kernel reads positions and velocities as (dim, n) rows; the (n, dim) copies can go
-        X = np.ascontiguousarray(arr.pop("pos").T)
-        V = np.ascontiguousarray(arr.pop("vel").T)
-        VV = np.ascontiguousarray(arr.pop("velv").T) if self.no_slip else V
+        X = rows_of(arr.pop("pos"))
+        V = rows_of(arr.pop("vel"))
+        VV = rows_of(arr.pop("velv")) if self.no_slip else V
         n = X.shape[1]
         p, c = np.empty(n), np.empty(n)
         nm = case.numerics
@@ -144,7 +144,7 @@ class FluidRHS:
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
         with numba.parallel_chunksize(PARALLEL_CHUNK):  # dynamic chunks: wall and surface chunks do less work
             self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
-                        np.ascontiguousarray(arr["tau"].T) if sw.sps else _DUMMY2,  # lanes load rows
+                        rows_of(arr["tau"]) if sw.sps else _DUMMY2,  # rows: lanes load them contiguously
                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 MAX_ROWS = 128  # rows of cells a support can touch: (2 * split + 1)^(dim - 1), split <= 5 in 3D
 
@@ -42,12 +42,12 @@ class Grid:
         return int(np.prod(self.ncell))
 
 
-@njit(cache=True, error_model="numpy")  # serial: O(n) and cheap; a parallel region costs more when cores are busy
+@njit(parallel=True, cache=True, error_model="numpy")
 def _cell_keys(pos, gid, origin, cell, ncell, gid_span):
     n, dim = pos.shape
     cells = np.empty(n, np.int64)
     keys = np.empty(n, np.int64)
-    for i in range(n):
+    for i in prange(n):
         lin = 0
         for a in range(dim - 1, -1, -1):
             c = int(math.floor((pos[i, a] - origin[a]) / cell))

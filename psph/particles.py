@@ -24,6 +24,19 @@ def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None) 
     _gather(own, own[:0] if ghost is None else ghost, index, out)
     return out
 
+@njit(parallel=True, cache=True)
+def _transpose(a, out):
+    for i in prange(a.shape[0]):
+        for k in range(a.shape[1]):
+            out[k, i] = a[i, k]
+
+
+def rows_of(a: np.ndarray) -> np.ndarray:
+    """An (n, d) field as a C-contiguous (d, n) array, the layout the pair kernels read: a parallel copy."""
+    out = np.empty((a.shape[1], a.shape[0]), a.dtype)
+    _transpose(a, out)
+    return out
+
 # Fields: pos, vel (n, dim); rho, mass; kind (int8: 0 fluid, 1 wall); gid (int64, global id fixed for
 # the run). Where a case needs them: group (int16 wall motion group, 0 fixed) and pos_ref (wall position
 # at t = 0) for moving walls; offset (mDBC ghost node = pos + offset); tau (SPS); vel_prev, rho_prev

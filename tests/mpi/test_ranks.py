@@ -6,6 +6,7 @@ test instead of stalling CI.
 """
 
 import os
+import json
 import re
 import shutil
 import subprocess
@@ -16,6 +17,7 @@ import h5py
 import numpy as np
 import pytest
 
+from psph.cases import builtin_cases
 from psph.launch import mpiexec, on_ranks, psph_command
 
 pytestmark = pytest.mark.mpi
@@ -164,3 +166,12 @@ def test_launcher_and_mpi_mismatch_is_refused(tmp_path):
     assert r.returncode == 2
     assert "mpi4py is built against another MPI" in r.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec")
+@pytest.mark.parametrize("case", builtin_cases())
+def test_every_builtin_case_runs_on_two_ranks(case, tmp_path):
+    r = psph(2, case, "--steps", 2, "--set", "run.vtu=false", "--out", tmp_path / "o", timeout=300)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["n_ranks"] == 2 and summary["status"] == "completed" and summary["steps"] >= 1
