@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from psph.assemble import FluidRHS, Rates
 from psph.cases.build import wall_motion
@@ -23,22 +23,70 @@ from psph.config import expected_max_speed
 from psph.particles import ParticleSet
 
 
-@njit(cache=True, error_model="numpy")
+# Element-wise updates and maxima run in parallel: serial, they were 4 % of a 2-thread step at
+# 1e5 particles. Each element is computed as before and a max is exact in any order, so no bit changes.
+@njit(parallel=True, cache=True, error_model="numpy")
 def _axpy(y, a, x):
-    """y += a x, in place (no temporaries the size of the state)."""
-    yf, xf = y.reshape(-1), x.reshape(-1)
-    for i in range(yf.shape[0]):
-        yf[i] += a * xf[i]
+    """y += a x for (n, d) arrays, in place (no temporaries the size of the state)."""
+    for i in prange(y.shape[0]):  # explicit indices: a reshape in a parallel function may copy
+        for k in range(y.shape[1]):
+            y[i, k] += a * x[i, k]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(parallel=True, cache=True, error_model="numpy")
 def _corrector(vel, pos, vel_n, pos_n, acc, dt):
     """v = v^n + dt a^{n+1/2};  x = x^n + dt/2 (v^n + v), in place."""
-    v, x, vn, xn, a = vel.reshape(-1), pos.reshape(-1), vel_n.reshape(-1), pos_n.reshape(-1), acc.reshape(-1)
     half = 0.5 * dt
-    for i in range(v.shape[0]):
-        v[i] = vn[i] + dt * a[i]
-        x[i] = xn[i] + half * (vn[i] + v[i])
+    for i in prange(vel.shape[0]):
+        for k in range(vel.shape[1]):
+            v = vel_n[i, k] + dt * acc[i, k]
+            vel[i, k] = v
+            pos[i, k] = pos_n[i, k] + half * (vel_n[i, k] + v)
+
+
+MAX_CHUNK = 4096  # particles per partial maximum
+
+
+@njit(inline="always", cache=True)
+def _nan_max(m, x):
+    """max that propagates NaN, as numpy's does: a NaN must reach the time step and the stability guard."""
+    return x if (x > m or x != x) else m
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _fluid_maxima(acc, signal, kind):
+    """(max |a_i|, max signal_i, fluid count) over the fluid particles; |a| summed in axis order, as numpy does."""
+    n, dim = acc.shape
+    n_chunks = (n + MAX_CHUNK - 1) // MAX_CHUNK
+    a_part = np.zeros(n_chunks)
+    s_part = np.full(n_chunks, -np.inf)
+    count = np.zeros(n_chunks, np.int64)
+    for c in prange(n_chunks):
+        for i in range(c * MAX_CHUNK, min(n, (c + 1) * MAX_CHUNK)):
+            if kind[i] != 0:
+                continue
+            a2 = acc[i, 0] * acc[i, 0]
+            for k in range(1, dim):
+                a2 += acc[i, k] * acc[i, k]
+            a_part[c] = _nan_max(a_part[c], np.sqrt(a2))
+            s_part[c] = _nan_max(s_part[c], signal[i])
+            count[c] += 1
+    a_max, s_max = 0.0, -np.inf
+    for c in range(n_chunks):
+        a_max = _nan_max(a_max, a_part[c])
+        s_max = _nan_max(s_max, s_part[c])
+    return a_max, s_max, count.sum()
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _density_into(rho, new_rho, kind, dbc, rho0):
+    """Fluid takes the new density; DBC walls too, but never below rho0 (a wall does not pull)."""
+    for i in prange(rho.shape[0]):
+        if kind[i] == 0:
+            rho[i] = new_rho[i]
+        elif dbc:
+            v = new_rho[i]
+            rho[i] = rho0 if v < rho0 else v  # a NaN stays NaN, for the guard
 
 
 class Integrator:
@@ -62,10 +110,10 @@ class Integrator:
         num = self.case.numerics
         if num.dt_fixed > 0:
             return num.dt_fixed
-        fl = ps["kind"] == 0
-        amax = float(np.sqrt((rates.acc[fl] ** 2).sum(axis=1)).max()) if fl.any() else 0.0
-        cv = float(rates.signal[fl].max()) if fl.any() else num.sound_speed
-        amax, cv = self.dec.max(amax), self.dec.max(cv)
+        amax, cv, n_fluid = _fluid_maxima(rates.acc, rates.signal, ps["kind"])
+        if n_fluid == 0:
+            amax, cv = 0.0, num.sound_speed
+        amax, cv = self.dec.max(float(amax)), self.dec.max(float(cv))
         dt_f = math.sqrt(self.h / amax) if amax > 0 else math.inf
         dt_cv = self.h / cv
         return min(num.cfl * min(dt_f, dt_cv), self.dt_visc)
@@ -152,11 +200,7 @@ class Integrator:
 
     def _set_density(self, ps, new_rho, fl):
         """Fluid takes the new density; DBC walls too, but never below rho0 (a wall does not pull)."""
-        rho = ps["rho"]
-        rho[fl] = new_rho[fl]
-        if self.dbc:
-            wall = ~fl
-            rho[wall] = np.maximum(new_rho[wall], self.rho0)
+        _density_into(ps["rho"], new_rho, ps["kind"], self.dbc, self.rho0)
 
     def _shift(self, ps, rates, dt, fl):
         """Particle shifting along -grad C, none near a free surface (div r below the threshold):

@@ -1,0 +1,47 @@
+"""The integrator's parallel element-wise kernels equal the numpy expressions they replace, bit for bit,
+and let a NaN through to the time step and the guard as numpy's max does."""
+
+import numpy as np
+import pytest
+
+from psph.integrate import _axpy, _corrector, _density_into, _fluid_maxima
+
+RNG = np.random.default_rng(7)
+N = 5003  # not a multiple of any chunk
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_axpy_and_corrector_equal_numpy(dim):
+    vn, xn, acc = (RNG.normal(size=(N, dim)) for _ in range(3))
+    dt = 1.3e-3
+    vel, pos = np.zeros((N, dim)), np.zeros((N, dim))
+    _corrector(vel, pos, vn, xn, acc, dt)
+    assert np.array_equal(vel, vn + dt * acc) and np.array_equal(pos, xn + 0.5 * dt * (vn + (vn + dt * acc)))
+    y = xn.copy()
+    _axpy(y, 0.25, acc)
+    assert np.array_equal(y, xn + 0.25 * acc)
+
+
+def test_density_update_equals_numpy():
+    kind = (RNG.uniform(size=N) < 0.3).astype(np.int8)
+    fluid = kind == 0
+    rho, new = RNG.uniform(990, 1010, N), RNG.uniform(990, 1010, N)
+    for dbc in (True, False):
+        expected = rho.copy()
+        expected[fluid] = new[fluid]
+        if dbc:
+            expected[~fluid] = np.maximum(new[~fluid], 1000.0)
+        got = rho.copy()
+        _density_into(got, new, kind, dbc, 1000.0)
+        assert np.array_equal(got, expected)
+
+
+def test_fluid_maxima_equal_numpy_and_keep_nan():
+    acc, signal = RNG.normal(size=(N, 3)), RNG.uniform(size=N)
+    kind = (RNG.uniform(size=N) < 0.3).astype(np.int8)
+    fluid = kind == 0
+    a, s, count = _fluid_maxima(acc, signal, kind)
+    assert a == np.sqrt((acc[fluid] ** 2).sum(axis=1)).max() and s == signal[fluid].max() and count == fluid.sum()
+    acc[np.flatnonzero(fluid)[10], 1] = np.nan
+    assert np.isnan(_fluid_maxima(acc, signal, kind)[0])
+    assert _fluid_maxima(np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int8))[2] == 0
