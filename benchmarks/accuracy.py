@@ -16,12 +16,11 @@ import json
 import math
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 from benchmarks.common import plot_runtime_against_error
-from psph.launch import on_ranks
+from psph.launch import psph_command
 
 # case: (spacings, quick spacings, error metrics; the first one orders the plot)
 STUDIES = {
@@ -41,14 +40,13 @@ class CannotSplit(Exception):
 
 
 def run_case(case, dp, ranks, out, t_end=None, steps=None, timeout=3600, extra=()):
-    cmd = [sys.executable, "-m", "psph", case, "--dp", repr(dp), "--out", str(out), "--overwrite", "--quiet",
-           "--threads", "1", "--set", "run.vtu=false"]  # one thread per rank: ranks, not threads, are compared
+    args = [case, "--dp", repr(dp), "--out", out, "--overwrite", "--quiet",
+            "--threads", "1", "--set", "run.vtu=false"]  # one thread per rank: ranks, not threads, are compared
     if t_end:
-        cmd += ["--t-end", repr(t_end)]
+        args += ["--t-end", repr(t_end)]
     if steps:
-        cmd += ["--steps", str(steps)]
-    cmd += list(extra)
-    cmd = on_ranks(ranks, cmd)
+        args += ["--steps", steps]
+    cmd = psph_command(*args, *extra, ranks=ranks)
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)

@@ -106,17 +106,13 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
             "particle_steps_per_s": n / med["wall"],
             "pair_interactions_per_s": pairs * evals / med["interaction"],
             "pair_interactions_per_s_per_thread": pairs * evals / med["interaction"] / threads,
-            f"speedup_over_{base}_threads": speedup,
+            "speedup": speedup, "speedup_base_threads": base,
             "state_bytes_per_particle": state / n,
             "step_bytes_per_particle": (state + step_peak) / n,
             "peak_rss_bytes_per_particle": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / n,
             "all_runs_s_per_step": [r["wall"] for r in runs[threads]],
         })
     return rows
-
-
-def _speedup(row):
-    return next(v for k, v in row.items() if k.startswith("speedup_over_"))
 
 
 def main(argv=None):
@@ -140,7 +136,7 @@ def main(argv=None):
                   f"s/step={r['seconds_per_step']:.3f} (search {r['neighbour_search_s']:.3f}, "
                   f"interaction {r['interaction_s']:.3f}, integration {r['integration_s']:.3f}) "
                   f"particle-steps/s={r['particle_steps_per_s']:.3g} pairs/s={r['pair_interactions_per_s']:.3g} "
-                  f"({r['pair_interactions_per_s_per_thread']:.3g}/thread) speed-up {_speedup(r):.2f}x "
+                  f"({r['pair_interactions_per_s_per_thread']:.3g}/thread) speed-up {r['speedup']:.2f}x "
                   f"bytes/particle: state {r['state_bytes_per_particle']:.0f}, "
                   f"during a step {r['step_bytes_per_particle']:.0f} "
                   f"(peak RSS of the process {r['peak_rss_bytes_per_particle']:.0f})", flush=True)
@@ -153,7 +149,7 @@ def main(argv=None):
         lines.append(f"| {r['n_particles']} | {r['threads']} | {r['neighbours_per_particle']:.0f} | "
                      f"{r['seconds_per_step']:.3f} | {r['neighbour_search_s']:.3f} | {r['interaction_s']:.3f} | "
                      f"{r['integration_s']:.3f} | {r['particle_steps_per_s']:.3g} | {r['pair_interactions_per_s']:.3g} | "
-                     f"{r['pair_interactions_per_s_per_thread']:.3g} | {_speedup(r):.2f} | {r['state_bytes_per_particle']:.0f} | "
+                     f"{r['pair_interactions_per_s_per_thread']:.3g} | {r['speedup']:.2f} | {r['state_bytes_per_particle']:.0f} | "
                      f"{r['step_bytes_per_particle']:.0f} | {r['peak_rss_bytes_per_particle']:.0f} |")
     (out / "throughput.md").write_text("\n".join(lines) + "\n")
     return rows

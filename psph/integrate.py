@@ -143,7 +143,6 @@ class Integrator:
         rates = self.rhs.evaluate(ps)
         self._update_tau(ps, rates)
         dt = self.time_step(ps, rates)
-        fl = ps["kind"] == 0
         ps["pos_n"] = ps["pos"].copy()
         ps["vel_n"] = ps["vel"].copy()
         ps["rho_n"] = ps["rho"].copy()
@@ -151,20 +150,19 @@ class Integrator:
         # whole arrays, in place: walls have a = 0, fixed walls v = 0, and moving walls are placed after
         _axpy(ps["pos"], half, ps["vel"])
         _axpy(ps["vel"], half, rates.acc)
-        self._advance_density(ps, rates, half, fl)
+        self._advance_density(ps, rates, half)
         self._move_walls(ps, t + half)
         del rates  # its arrays are as large as the state: free them before the next evaluation
 
         rates = self.rhs.evaluate(ps)  # may reorder ps, saved fields included
         self._update_tau(ps, rates)
-        fl = ps["kind"] == 0
         rho_half = ps["rho"]
         eps = dt * rates.drho / rho_half
         new_rho = ps["rho_n"] * (2.0 + eps) / (2.0 - eps)
-        self._set_density(ps, new_rho, fl)
+        self._set_density(ps, new_rho)
         _corrector(ps["vel"], ps["pos"], ps["vel_n"], ps["pos_n"], rates.acc, dt)
         if rates.gradc is not None:
-            self._shift(ps, rates, dt, fl)
+            self._shift(ps, rates, dt, ps["kind"] == 0)
         for k in ("pos_n", "vel_n", "rho_n"):
             del ps.fields[k]
         self._move_walls(ps, t + dt)
@@ -187,7 +185,7 @@ class Integrator:
         ps["vel_prev"][:] = v
         ps["rho_prev"][:] = rho
         v[fl] = new_v
-        self._set_density(ps, new_rho, fl)
+        self._set_density(ps, new_rho)
         if rates.gradc is not None:
             self._shift(ps, rates, dt, fl)
         self._move_walls(ps, t + dt)
@@ -195,10 +193,10 @@ class Integrator:
         return dt
 
     # ---- helpers -----------------------------------------------------------------------------
-    def _advance_density(self, ps, rates, dt, fl):
-        self._set_density(ps, ps["rho"] + dt * rates.drho, fl)
+    def _advance_density(self, ps, rates, dt):
+        self._set_density(ps, ps["rho"] + dt * rates.drho)
 
-    def _set_density(self, ps, new_rho, fl):
+    def _set_density(self, ps, new_rho):
         """Fluid takes the new density; DBC walls too, but never below rho0 (a wall does not pull)."""
         _density_into(ps["rho"], new_rho, ps["kind"], self.dbc, self.rho0)
 

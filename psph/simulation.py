@@ -262,8 +262,7 @@ class Simulation:
             self.write_snapshot()
             self.write_checkpoint()
             self.pairs_sampled.append(self._pair_count())
-        self.steady_seconds_per_step = float(np.median(steady)) if steady else None
-        summary = self._summary(status, message, wall, start_step)
+        summary = self._summary(status, message, wall, start_step, float(np.median(steady)) if steady else None)
         if self.root:
             write_summary(self.out, summary)
             self.series.close()
@@ -334,7 +333,7 @@ class Simulation:
         phases["integration_and_output"] = max(wall - sum(phases.values()), 0.0)
         return phases
 
-    def _summary(self, status, message, wall, start_step) -> dict:
+    def _summary(self, status, message, wall, start_step, steady_seconds_per_step) -> dict:
         steps = self.step_index - start_step
         metrics = {}
         if status == "completed":
@@ -350,7 +349,7 @@ class Simulation:
             "h": self.case.h, "steps": steps, "total_steps": self.step_index, "t_end": self.t,
             "wall_seconds": wall,
             "particle_steps_per_second": steps * self.n_total / wall if wall > 0 else 0.0,
-            "steady_seconds_per_step": self.steady_seconds_per_step,
+            "steady_seconds_per_step": steady_seconds_per_step,
             "peak_memory_bytes": int(self.dec.sum(peak)),
             "state_bytes_per_particle": state_bytes / max(self.n_total, 1),
             "peak_bytes_per_particle": self.dec.sum(peak) / max(self.n_total, 1),
