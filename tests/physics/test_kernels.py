@@ -158,3 +158,32 @@ def test_lattice_first_order_consistency(name, dim):
         grad = dp ** dim * (-f[:, None] * d).sum(axis=0)
         if not x.any():
             np.testing.assert_allclose(grad * h, 0.0, atol=1e-12)
+
+
+def lattice_laplacian_of_y_squared(h_over_dp, dp=0.01):
+    """The viscous operator's Laplacian, sum_j V_j 2 (u_i - u_j) F_ij (Morris et al. 1997, Lo & Shao's form
+    without eta), of u = y^2 at a site of the infinite square lattice. The exact value is 2."""
+    h = h_over_dp * dp
+    d = lattice_around(np.zeros(2), 2, dp, h)
+    d = d[np.any(d != 0.0, axis=1)]
+    _, f = kernel_values("wendland", 2, np.linalg.norm(d, axis=1), h)
+    return dp ** 2 * np.sum(2.0 * (0.0 - d[:, 1] ** 2) * f)
+
+
+def test_lattice_laplacian_aliasing_at_the_default_smoothing_length():
+    """At h = 1.2 sqrt(2) dp the lattice sum of the viscous operator falls 0.62 % short of the Laplacian.
+    The shortfall is set by h/dp alone, so at a fixed h/dp it does not shrink as dp does: it was the floor
+    of the Poiseuille error (0.75 % at 40 across, 0.66 % at 80). At h = 2.5 dp, the Poiseuille case's
+    smoothing length, the sum is exact to 3e-5."""
+    default = lattice_laplacian_of_y_squared(1.2 * math.sqrt(2)) / 2.0 - 1.0
+    assert -0.007 < default < -0.005
+    assert abs(lattice_laplacian_of_y_squared(2.5) / 2.0 - 1.0) < 1e-4
+
+
+def test_poiseuille_case_uses_the_aliasing_free_smoothing_length():
+    from psph.cases import find_case
+    from psph.config import load_toml, parse_case
+
+    source, text = find_case("poiseuille-2d")
+    case = parse_case(load_toml(text, source))
+    assert case.h / case.numerics.dp == pytest.approx(2.5)

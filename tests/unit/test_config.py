@@ -309,7 +309,7 @@ def test_dt_fixed_above_stability_limit_names_a_value_that_works():
 
 
 def test_dt_fixed_checked_against_the_viscous_limit():
-    # poiseuille-2d: acoustic h / c0 = 0.34 s, viscous 0.125 h^2 / nu = 2.2e-4 s; 1e-2 s is between them
+    # poiseuille-2d: acoustic h / c0 = 0.5 s, viscous 0.125 h^2 / nu = 4.9e-4 s; 1e-2 s is between them
     doc = builtin_doc("poiseuille-2d")
     doc["numerics"]["dt_fixed"] = 1e-2
     case = parse_case(builtin_doc("poiseuille-2d"))

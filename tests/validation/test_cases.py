@@ -23,8 +23,9 @@ def run_case(tmp_path, name, *extra):
 
 def test_poiseuille_profile(tmp_path):
     m = run_case(tmp_path, "poiseuille-2d")
-    assert m["velocity_linf_error_steady"] < 0.01  # of the peak velocity, 40 particles across
-    assert m["velocity_linf_error"] < 0.01
+    # of the peak velocity, 40 particles across: the bar is 1 %; 0.32 % measured at h = 2.5 dp
+    assert m["velocity_linf_error_steady"] < 0.005
+    assert m["velocity_linf_error"] < 0.005
 
 
 def test_taylor_green_decay(tmp_path):
