@@ -7,12 +7,20 @@ Each particle count is one simulation; its thread counts take turns within each 
 (after a warm-up step each, which also compiles), so load from elsewhere on a shared machine hits them
 alike. The table gives medians, and the speed-up is the median of ratios measured back to back. Pair interactions are counted inside the support (a wall particle counts fluid
 neighbours only, as the kernel does), so pairs/s measures useful work, not scanned candidates.
+
+With `--ceiling`, each round also measures what this machine allows two workers at that moment: two more
+copies of the simulation, each single-threaded in its own process (they share nothing but the machine),
+step once alone and once side by side. Twice the one's time alone over the pair's time side by side is
+the round's ceiling, and the threads' speed-up over it their efficiency. Host load we cannot see (a shared
+machine's other tenants) lowers both in the same round, so the efficiency tells psph's own shortfall from
+the machine's.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import resource
 import statistics
 import sys
@@ -68,13 +76,64 @@ def step_temporaries_bytes(sim, step_index) -> int:
         tracemalloc.stop()
 
 
-def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=None):
-    """One row per thread count. The thread counts take turns within each repeat on the same simulation,
-    so a burst of load from elsewhere on a shared machine hits them alike, and the speed-up over the
-    first thread count is the median of ratios measured back to back."""
+def _simulation(case_name, dp, overrides, out, comm=None):
     case, text = load_case(case_name, overrides + [f"numerics.dp={dp!r}", "run.vtu=false"])
     sim = Simulation(case, text, out, comm=comm, log=lambda s: None)
     sim._prepare_output(append=False)
+    return case, sim
+
+
+def _single_thread_worker(conn, case_name, dp, overrides, out):
+    """A ceiling worker: its own simulation on one thread, stepping `steps` steps whenever asked."""
+    numba.set_num_threads(1)
+    _, sim = _simulation(case_name, dp, overrides, out)
+    sim.integrator.step(sim.ps, 0.0, 0)  # warm-up
+    step = 1
+    conn.send("ready")
+    while steps := conn.recv():
+        conn.send(_timed_steps(sim, steps, step)["wall"])
+        step += steps
+
+
+class Ceiling:
+    """Two single-threaded copies of the simulation in processes of their own, so that each round can
+    measure the throughput two workers get on this machine at that moment (see the module's text)."""
+
+    def __init__(self, case_name, dp, overrides, out):
+        ctx = multiprocessing.get_context("spawn")  # a fork would inherit the OpenMP thread pool
+        self.workers = []
+        for k in range(2):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=_single_thread_worker, daemon=True,
+                               args=(child, case_name, dp, overrides, Path(out) / f"ceiling-{k}"))
+            proc.start()
+            self.workers.append((proc, parent))
+        for _, conn in self.workers:
+            conn.recv()
+
+    def round(self, steps) -> float:
+        """Twice one copy's seconds per step alone over the slower copy's with both running at once."""
+        (_, a), (_, b) = self.workers
+        a.send(steps)
+        alone = a.recv()
+        a.send(steps)
+        b.send(steps)
+        together = max(a.recv(), b.recv())
+        return 2 * alone / together
+
+    def close(self):
+        for proc, conn in self.workers:
+            conn.send(0)
+            proc.join(timeout=60)
+
+
+def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=None, ceiling=False):
+    """One row per thread count. The thread counts take turns within each repeat on the same simulation,
+    so a burst of load from elsewhere on a shared machine hits them alike, and the speed-up over the
+    first thread count is the median of ratios measured back to back. With `ceiling`, each repeat also
+    measures the machine's two-worker ceiling (class Ceiling) right after the thread counts' turns."""
+    case, sim = _simulation(case_name, dp, overrides, out, comm)
+    probe = Ceiling(case_name, dp, overrides, out) if ceiling else None
     step = 0
     for threads in thread_counts:  # warm-up (compiles on a cold cache, starts each thread pool)
         numba.set_num_threads(threads)
@@ -82,11 +141,18 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
         step += 1
     pairs, scanned = pair_counts(sim.rhs, sim.ps)
     runs = {t: [] for t in thread_counts}
-    for _ in range(repeat):
-        for threads in thread_counts:
-            numba.set_num_threads(threads)
-            runs[threads].append(_timed_steps(sim, steps, step))
-            step += steps
+    ceilings = []
+    try:
+        for _ in range(repeat):
+            for threads in thread_counts:
+                numba.set_num_threads(threads)
+                runs[threads].append(_timed_steps(sim, steps, step))
+                step += steps
+            if probe:
+                ceilings.append(probe.round(steps))
+    finally:
+        if probe:
+            probe.close()
     state = sim.ps.nbytes()
     step_peak = step_temporaries_bytes(sim, step)
     n = len(sim.ps)
@@ -96,7 +162,13 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
         med = {k: statistics.median(r[k] for r in runs[threads]) for k in runs[threads][0]}
         integration = med["wall"] - med["neighbours"] - med["interaction"] - med["halo"]
         evals = med["evaluations"]
-        speedup = statistics.median(a["wall"] / b["wall"] for a, b in zip(runs[base], runs[threads]))
+        ratios = [a["wall"] / b["wall"] for a, b in zip(runs[base], runs[threads])]
+        speedup = statistics.median(ratios)
+        row_ceiling = {}
+        if ceilings:
+            row_ceiling = {"ceiling": statistics.median(ceilings), "all_ceilings": ceilings,
+                           "efficiency": statistics.median(r / c for r, c in zip(ratios, ceilings)),
+                           "all_speedups": ratios}
         rows.append({
             "case": case_name, "dim": case.dim, "n_particles": n, "n_fluid": int((sim.ps["kind"] == 0).sum()),
             "dp": dp, "h_over_dp": case.h / dp, "threads": threads, "steps": steps, "repeat": repeat,
@@ -111,8 +183,17 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
             "step_bytes_per_particle": (state + step_peak) / n,
             "peak_rss_bytes_per_particle": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / n,
             "all_runs_s_per_step": [r["wall"] for r in runs[threads]],
+            **row_ceiling,
         })
     return rows
+
+
+def _listed(values) -> str:
+    return " ".join(f"{v:.2f}" for v in values)
+
+
+def _fmt(value) -> str:
+    return "—" if value is None else f"{value:.2f}"
 
 
 def main(argv=None):
@@ -123,6 +204,8 @@ def main(argv=None):
     p.add_argument("--steps", type=int, default=5)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--set", action="append", default=[], help="case overrides, as for psph --set")
+    p.add_argument("--ceiling", action="store_true",
+                   help="also measure, each round, two single-threaded processes side by side against one alone")
     p.add_argument("--out", default="benchmark-results/throughput")
     args = p.parse_args(argv)
     out = Path(args.out)
@@ -130,7 +213,8 @@ def main(argv=None):
     rows = []
     for target in args.particles:
         dp = dp_for(args.case, target, args.set)
-        for r in measure(args.case, dp, args.threads, args.steps, args.repeat, args.set, out / f"run-{target}"):
+        for r in measure(args.case, dp, args.threads, args.steps, args.repeat, args.set, out / f"run-{target}",
+                         ceiling=args.ceiling):
             rows.append(r)
             print(f"N={r['n_particles']:>8d} threads={r['threads']} neighbours={r['neighbours_per_particle']:.0f} "
                   f"s/step={r['seconds_per_step']:.3f} (search {r['neighbour_search_s']:.3f}, "
@@ -140,17 +224,22 @@ def main(argv=None):
                   f"bytes/particle: state {r['state_bytes_per_particle']:.0f}, "
                   f"during a step {r['step_bytes_per_particle']:.0f} "
                   f"(peak RSS of the process {r['peak_rss_bytes_per_particle']:.0f})", flush=True)
+            if "ceiling" in r and r["threads"] != r["speedup_base_threads"]:
+                print(f"    speed-ups by round {_listed(r['all_speedups'])}; two processes' ceiling by round "
+                      f"{_listed(r['all_ceilings'])} (median {r['ceiling']:.2f}x); efficiency {r['efficiency']:.2f}",
+                      flush=True)
     (out / "throughput.json").write_text(json.dumps(rows, indent=2))
     lines = ["| particles | threads | neighbours | s/step | search s | interaction s | integration s | "
              "particle-steps/s | pairs/s | pairs/s/thread | speed-up | state B/particle | step B/particle | "
-             "peak RSS B/particle |",
-             "|" + "---|" * 14]
+             "peak RSS B/particle | ceiling | efficiency |",
+             "|" + "---|" * 16]
     for r in rows:
         lines.append(f"| {r['n_particles']} | {r['threads']} | {r['neighbours_per_particle']:.0f} | "
                      f"{r['seconds_per_step']:.3f} | {r['neighbour_search_s']:.3f} | {r['interaction_s']:.3f} | "
                      f"{r['integration_s']:.3f} | {r['particle_steps_per_s']:.3g} | {r['pair_interactions_per_s']:.3g} | "
                      f"{r['pair_interactions_per_s_per_thread']:.3g} | {r['speedup']:.2f} | {r['state_bytes_per_particle']:.0f} | "
-                     f"{r['step_bytes_per_particle']:.0f} | {r['peak_rss_bytes_per_particle']:.0f} |")
+                     f"{r['step_bytes_per_particle']:.0f} | {r['peak_rss_bytes_per_particle']:.0f} | "
+                     f"{_fmt(r.get('ceiling'))} | {_fmt(r.get('efficiency'))} |")
     (out / "throughput.md").write_text("\n".join(lines) + "\n")
     return rows
 

@@ -20,7 +20,13 @@ from psph.physics.walls import mdbc_kernel
 VISCOSITY = {"none": fluid.VISC_NONE, "artificial": fluid.VISC_ARTIFICIAL, "laminar": fluid.VISC_LAMINAR}
 DIFFUSION = {"none": fluid.DIFF_NONE, "molteni": fluid.DIFF_MOLTENI, "fourtakas": fluid.DIFF_FOURTAKAS}
 # what the pair kernels read of a neighbour, and so what a halo carries
-PARALLEL_CHUNK = 2  # chunks of fluid.CHUNK particles handed to a thread at a time (measured: 2 beats 8 and static)
+# The pair kernel's threads take work items of this many chunks (of fluid.CHUNK particles) at a time,
+# dynamically: wall and surface chunks do less work. 2 threads at 1e5 particles (benchmarks.throughput):
+# 16-32 chunks gave the kernel 1.94-1.95x, 2 chunks 1.89x, 64 1.92x, a static split 1.87x (long runs of
+# neighbouring particles share their neighbours' cache lines). A small scene gets smaller items, so that
+# each thread still has several.
+CHUNKS_PER_ITEM = 16
+MIN_ITEMS_PER_THREAD = 8
 HALO_FIELDS = ("pos", "vel", "rho", "mass", "kind", "gid")
 
 
@@ -142,7 +148,7 @@ class FluidRHS:
         tau_new = np.zeros((n_own, sw.n_tau)) if sw.sps else _DUMMY2
         gradc = np.zeros((n_own, case.dim)) if sw.shifting else _DUMMY2
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
-        with numba.parallel_chunksize(PARALLEL_CHUNK):  # dynamic chunks: wall and surface chunks do less work
+        with numba.parallel_chunksize(work_item_chunks(n, numba.get_num_threads())):
             self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
                         rows_of(arr["tau"]) if sw.sps else _DUMMY2,  # rows: lanes load them contiguously
                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
@@ -187,6 +193,12 @@ BOUNDARY_COST = 0.25
 def pair_cost_weights(kind: np.ndarray) -> np.ndarray:
     """Each particle's share of the pair-kernel work, for balancing slabs by work rather than by count."""
     return np.where(kind == 0, 1.0, BOUNDARY_COST)
+
+
+def work_item_chunks(n: int, threads: int) -> int:
+    """Chunks per dynamically scheduled work item of the pair kernel for n particles on `threads` threads."""
+    n_chunks = -(-n // fluid.CHUNK)
+    return max(1, min(CHUNKS_PER_ITEM, n_chunks // (MIN_ITEMS_PER_THREAD * max(threads, 1))))
 
 
 def _merged(ps, ghosts, names, perm):
