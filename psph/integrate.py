@@ -20,7 +20,7 @@ from numba import njit, prange
 from psph.assemble import FluidRHS, Rates
 from psph.cases.build import wall_motion
 from psph.config import expected_max_speed
-from psph.particles import ParticleSet
+from psph.particles import ParticleSet, copy_of
 
 
 # Element-wise updates and maxima run in parallel: serial, they were 4 % of a 2-thread step at
@@ -78,15 +78,34 @@ def _fluid_maxima(acc, signal, kind):
     return a_max, s_max, count.sum()
 
 
+@njit(inline="always", cache=True)
+def _store_density(rho, i, v, kind, dbc, rho0):
+    """Fluid takes the new density v; DBC walls too, but never below rho0 (a wall does not pull)."""
+    if kind[i] == 0:
+        rho[i] = v
+    elif dbc:
+        rho[i] = rho0 if v < rho0 else v  # a NaN stays NaN, for the guard
+
+
 @njit(parallel=True, cache=True, error_model="numpy")
 def _density_into(rho, new_rho, kind, dbc, rho0):
-    """Fluid takes the new density; DBC walls too, but never below rho0 (a wall does not pull)."""
     for i in prange(rho.shape[0]):
-        if kind[i] == 0:
-            rho[i] = new_rho[i]
-        elif dbc:
-            v = new_rho[i]
-            rho[i] = rho0 if v < rho0 else v  # a NaN stays NaN, for the guard
+        _store_density(rho, i, new_rho[i], kind, dbc, rho0)
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _density_predictor(rho, drho, dt, kind, dbc, rho0):
+    """rho += dt D, stored as _store_density does."""
+    for i in prange(rho.shape[0]):
+        _store_density(rho, i, rho[i] + dt * drho[i], kind, dbc, rho0)
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _density_corrector(rho, rho_n, drho, dt, kind, dbc, rho0):
+    """rho = rho^n (2 + eps) / (2 - eps), eps = dt D / rho (rho the half-step density it replaces)."""
+    for i in prange(rho.shape[0]):
+        eps = dt * drho[i] / rho[i]
+        _store_density(rho, i, rho_n[i] * (2.0 + eps) / (2.0 - eps), kind, dbc, rho0)
 
 
 class Integrator:
@@ -143,23 +162,19 @@ class Integrator:
         rates = self.rhs.evaluate(ps)
         self._update_tau(ps, rates)
         dt = self.time_step(ps, rates)
-        ps["pos_n"] = ps["pos"].copy()
-        ps["vel_n"] = ps["vel"].copy()
-        ps["rho_n"] = ps["rho"].copy()
+        for k in ("pos", "vel", "rho"):
+            ps[f"{k}_n"] = copy_of(ps[k])
         half = 0.5 * dt
         # whole arrays, in place: walls have a = 0, fixed walls v = 0, and moving walls are placed after
         _axpy(ps["pos"], half, ps["vel"])
         _axpy(ps["vel"], half, rates.acc)
-        self._advance_density(ps, rates, half)
+        _density_predictor(ps["rho"], rates.drho, half, ps["kind"], self.dbc, self.rho0)
         self._move_walls(ps, t + half)
         del rates  # its arrays are as large as the state: free them before the next evaluation
 
         rates = self.rhs.evaluate(ps)  # may reorder ps, saved fields included
         self._update_tau(ps, rates)
-        rho_half = ps["rho"]
-        eps = dt * rates.drho / rho_half
-        new_rho = ps["rho_n"] * (2.0 + eps) / (2.0 - eps)
-        self._set_density(ps, new_rho)
+        _density_corrector(ps["rho"], ps["rho_n"], rates.drho, dt, ps["kind"], self.dbc, self.rho0)
         _corrector(ps["vel"], ps["pos"], ps["vel_n"], ps["pos_n"], rates.acc, dt)
         if rates.gradc is not None:
             self._shift(ps, rates, dt, ps["kind"] == 0)
@@ -193,9 +208,6 @@ class Integrator:
         return dt
 
     # ---- helpers -----------------------------------------------------------------------------
-    def _advance_density(self, ps, rates, dt):
-        self._set_density(ps, ps["rho"] + dt * rates.drho)
-
     def _set_density(self, ps, new_rho):
         """Fluid takes the new density; DBC walls too, but never below rho0 (a wall does not pull)."""
         _density_into(ps["rho"], new_rho, ps["kind"], self.dbc, self.rho0)

@@ -25,6 +25,19 @@ def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None) 
     return out
 
 @njit(parallel=True, cache=True)
+def _copy(a, out):
+    for i in prange(a.shape[0]):
+        out[i] = a[i]
+
+
+def copy_of(a: np.ndarray) -> np.ndarray:
+    """A copy of a state field: a parallel numpy copy."""
+    out = np.empty_like(a)
+    _copy(a, out)
+    return out
+
+
+@njit(parallel=True, cache=True)
 def _transpose(a, out):
     for i in prange(a.shape[0]):
         for k in range(a.shape[1]):

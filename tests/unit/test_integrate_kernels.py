@@ -4,7 +4,8 @@ and let a NaN through to the time step and the guard as numpy's max does."""
 import numpy as np
 import pytest
 
-from psph.integrate import _axpy, _corrector, _density_into, _fluid_maxima
+from psph.integrate import _axpy, _corrector, _density_corrector, _density_into, _density_predictor, _fluid_maxima
+from psph.particles import copy_of
 
 RNG = np.random.default_rng(7)
 N = 5003  # not a multiple of any chunk
@@ -45,3 +46,25 @@ def test_fluid_maxima_equal_numpy_and_keep_nan():
     acc[np.flatnonzero(fluid)[10], 1] = np.nan
     assert np.isnan(_fluid_maxima(acc, signal, kind)[0])
     assert _fluid_maxima(np.zeros((0, 3)), np.zeros(0), np.zeros(0, np.int8))[2] == 0
+
+
+def test_density_predictor_and_corrector_equal_numpy():
+    kind = (RNG.uniform(size=N) < 0.3).astype(np.int8)
+    rho, rho_n, drho = RNG.uniform(990, 1010, N), RNG.uniform(990, 1010, N), RNG.normal(size=N) * 50
+    dt = 1.7e-3
+    for dbc in (True, False):
+        for got_kernel, new in (
+                (lambda r: _density_predictor(r, drho, dt, kind, dbc, 1000.0), rho + dt * drho),
+                (lambda r: _density_corrector(r, rho_n, drho, dt, kind, dbc, 1000.0),
+                 rho_n * (2.0 + dt * drho / rho) / (2.0 - dt * drho / rho))):
+            expected = rho.copy()
+            _density_into(expected, new, kind, dbc, 1000.0)
+            got = rho.copy()
+            got_kernel(got)
+            assert np.array_equal(got, expected)
+
+
+def test_copy_of_equals_numpy_copy():
+    for a in (RNG.normal(size=(N, 3)), RNG.normal(size=N), np.zeros((0, 2))):
+        b = copy_of(a)
+        assert np.array_equal(a, b) and b is not a and b.dtype == a.dtype
