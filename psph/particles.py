@@ -18,9 +18,11 @@ def _gather(own, ghost, index, out):
             out[i] = ghost[j - n_own]
 
 
-def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None) -> np.ndarray:
-    """Rows of `own` (followed by `ghost`) in the order `index`: a parallel numpy take."""
-    out = np.empty((len(index),) + own.shape[1:], own.dtype)
+def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, out: np.ndarray | None = None):
+    """Rows of `own` (followed by `ghost`) in the order `index`: a parallel numpy take (into `out` if given,
+    which must not overlap what it reads)."""
+    if out is None:
+        out = np.empty((len(index),) + own.shape[1:], own.dtype)
     _gather(own, own[:0] if ghost is None else ghost, index, out)
     return out
 

@@ -284,13 +284,21 @@ class Decomposition:
     def _assemble(self, ps, names, slab, images):
         """The ghosts: the slab copies, then the periodic images batch by batch (each batch indexes the owned
         particles followed by the ghosts so far, so the owned arrays are read in place, never copied)."""
-        ghosts = dict(slab) if slab else {k: ps[k][:0] for k in names}
-        for idx, a, shift in images:
-            for k in names:
-                img = gather_rows(ps[k], idx, ghosts[k])
+        n_slab = len(next(iter(slab.values()))) if slab else 0
+        if not images:
+            return dict(slab) if slab else {k: ps[k][:0] for k in names}
+        ghosts = {}
+        for k in names:
+            out = np.empty((n_slab + sum(len(idx) for idx, _, _ in images),) + ps[k].shape[1:], ps[k].dtype)
+            if slab:
+                out[:n_slab] = slab[k]
+            filled = n_slab
+            for idx, a, shift in images:  # each batch writes past the rows it reads
+                img = gather_rows(ps[k], idx, out[:filled], out=out[filled:filled + len(idx)])
                 if k in SHIFTED:
                     img[:, a] += shift
-                ghosts[k] = np.concatenate([ghosts[k], img])
+                filled += len(idx)
+            ghosts[k] = out
         return ghosts
 
     # ---- gathering and reductions -----------------------------------------------------------
