@@ -42,19 +42,49 @@ class Grid:
         return int(np.prod(self.ncell))
 
 
-@njit(parallel=True, cache=True, error_model="numpy")
-def _cell_keys(pos, gid, origin, cell, ncell, gid_span):
-    n, dim = pos.shape
-    cells = np.empty(n, np.int64)
-    keys = np.empty(n, np.int64)
-    for i in prange(n):
-        lin = 0
-        for a in range(dim - 1, -1, -1):
-            c = int(math.floor((pos[i, a] - origin[a]) / cell))
-            c = min(max(c, 0), ncell[a] - 1)
-            lin = lin * ncell[a] + c
+KEY_BLOCK = 8192  # particles per parallel block of _cell_keys
+
+
+@njit(cache=True, error_model="numpy")
+def _cell_keys_3d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi):
+    """Cells and keys of particles lo..hi-1, with the grid in locals. A plain loop in a function of its
+    own, which the compiler vectorises: the same loop as the body of a prange ran 2-3x slower."""
+    ox, oy, oz = origin[0], origin[1], origin[2]
+    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    for i in range(lo, hi):
+        cx = min(max(int(math.floor((pos[i, 0] - ox) / cell)), 0), nx - 1)
+        cy = min(max(int(math.floor((pos[i, 1] - oy) / cell)), 0), ny - 1)
+        cz = min(max(int(math.floor((pos[i, 2] - oz) / cell)), 0), nz - 1)
+        lin = (cz * ny + cy) * nx + cx
         cells[i] = lin
         keys[i] = lin * gid_span + gid[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _cell_keys_2d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi):
+    ox, oy = origin[0], origin[1]
+    nx, ny = ncell[0], ncell[1]
+    for i in range(lo, hi):
+        cx = min(max(int(math.floor((pos[i, 0] - ox) / cell)), 0), nx - 1)
+        cy = min(max(int(math.floor((pos[i, 1] - oy) / cell)), 0), ny - 1)
+        lin = cy * nx + cx
+        cells[i] = lin
+        keys[i] = lin * gid_span + gid[i]
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _cell_keys(pos, gid, origin, cell, ncell, gid_span):
+    """Linear cell index (x fastest) of each particle, clamped to the grid, and its sort key cell * span + gid."""
+    n = pos.shape[0]
+    cells = np.empty(n, np.int64)
+    keys = np.empty(n, np.int64)
+    three = pos.shape[1] == 3
+    for b in prange((n + KEY_BLOCK - 1) // KEY_BLOCK):
+        lo, hi = b * KEY_BLOCK, min(n, (b + 1) * KEY_BLOCK)
+        if three:
+            _cell_keys_3d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi)
+        else:
+            _cell_keys_2d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi)
     return cells, keys
 
 

@@ -161,3 +161,22 @@ def test_grid_rejects_too_many_rows():
     with pytest.raises(ValueError, match="cell_split"):
         Grid.covering(np.zeros(3), np.ones(3), 0.1, 6)
     assert math.isclose(Grid.covering(np.zeros(2), np.ones(2), 0.3, 3).cell, 0.1)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_keys_equal_numpy_on_and_off_cell_faces(dim):
+    """The blocked, vectorised cell keys give numpy's floor((x - origin) / cell), clamped, x fastest."""
+    from psph.neighbours import KEY_BLOCK, _cell_keys
+
+    rng = np.random.default_rng(3)
+    origin, cell = -0.5 * np.ones(dim), 0.0481
+    ncell = np.array([125, 95, 12][:dim], np.int64)
+    for n in (0, 1, KEY_BLOCK - 1, KEY_BLOCK + 1, 3 * KEY_BLOCK + 17):
+        pos = rng.uniform(-1.0, 6.5, (n, dim))  # some beyond the grid: clamped
+        pos[: n // 5] = np.round(pos[: n // 5] / cell) * cell + origin  # on cell faces
+        gid = rng.permutation(n).astype(np.int64)
+        lin = np.zeros(n, np.int64)
+        for a in range(dim - 1, -1, -1):
+            lin = lin * ncell[a] + np.clip(np.floor((pos[:, a] - origin[a]) / cell).astype(np.int64), 0, ncell[a] - 1)
+        cells, keys = _cell_keys(pos, gid, origin, cell, ncell, n + 1)
+        assert np.array_equal(cells, lin) and np.array_equal(keys, lin * (n + 1) + gid)
