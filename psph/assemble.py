@@ -102,7 +102,8 @@ class FluidRHS:
         perm[i] is the owned index of merged particle i (ghosts past the owned count); None without ghosts."""
         t0 = time.perf_counter()
         grid = self.grid
-        order, cell_start = sort_by_cell(ps["pos"], ps["gid"], grid)
+        # with ghosts, the cell starts come from the merged sort below
+        order, cell_start = sort_by_cell(ps["pos"], ps["gid"], grid, starts=not self.dec.has_ghosts)
         if not _is_identity(order):
             ps.permute(order)
         t1 = time.perf_counter()

@@ -89,22 +89,24 @@ def _cell_keys(pos, gid, origin, cell, ncell, gid_span):
 
 
 @njit(cache=True, error_model="numpy")
-def _cell_starts(sorted_cells, n_cells):
+def _cell_starts(cells, n_cells):
+    """start[c]: the index in cell order of the first particle of cell c (start[n_cells] = n). A count
+    per cell and a prefix sum, so the particles' cells may come in any order."""
     start = np.zeros(n_cells + 1, np.int64)
-    for c in sorted_cells:
+    for c in cells:
         start[c + 1] += 1
     for c in range(n_cells):
         start[c + 1] += start[c]
     return start
 
 
-def sort_by_cell(pos: np.ndarray, gid: np.ndarray, grid: Grid):
-    """Canonical order: returns (order, cell_start) with pos[order] sorted by (cell, gid).
-    The key cell * span + gid with span > every id orders the same whatever span a rank uses."""
+def sort_by_cell(pos: np.ndarray, gid: np.ndarray, grid: Grid, starts: bool = True):
+    """Canonical order: returns (order, cell_start) with pos[order] sorted by (cell, gid), cell_start None
+    unless `starts`. The key cell * span + gid with span > every id orders the same whatever span a rank uses."""
     span = int(gid.max()) + 1 if len(gid) else 1
     cells, keys = _cell_keys(pos, gid, grid.origin, grid.cell, grid.ncell, span)
     order = np.argsort(keys, kind="stable")  # timsort: near-linear on the nearly sorted input of a step
-    return order, _cell_starts(cells[order], grid.n_cells)
+    return order, _cell_starts(cells, grid.n_cells) if starts else None
 
 
 @njit(inline="always", cache=True, error_model="numpy")

@@ -8,7 +8,7 @@ from numba import njit, prange
 
 @njit(parallel=True, cache=True)
 def _gather(own, ghost, index, out):
-    """out[i] = own[index[i]], or ghost[index[i] - len(own)] past the owned rows (exact copies)."""
+    """out[i] = own[index[i]], or ghost[index[i] - len(own)] past the owned rows (exact copies); 1-D."""
     n_own = own.shape[0]
     for i in prange(index.shape[0]):
         j = index[i]
@@ -18,12 +18,26 @@ def _gather(own, ghost, index, out):
             out[i] = ghost[j - n_own]
 
 
+@njit(parallel=True, cache=True)
+def _gather_rows(own, ghost, index, out):
+    """_gather for (n, d) arrays, element by element: a row assignment per particle ran 2-3x slower."""
+    n_own, d = own.shape[0], own.shape[1]
+    for i in prange(index.shape[0]):
+        j = index[i]
+        if j < n_own:
+            for k in range(d):
+                out[i, k] = own[j, k]
+        else:
+            for k in range(d):
+                out[i, k] = ghost[j - n_own, k]
+
+
 def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, out: np.ndarray | None = None):
     """Rows of `own` (followed by `ghost`) in the order `index`: a parallel numpy take (into `out` if given,
     which must not overlap what it reads)."""
     if out is None:
         out = np.empty((len(index),) + own.shape[1:], own.dtype)
-    _gather(own, own[:0] if ghost is None else ghost, index, out)
+    (_gather if own.ndim == 1 else _gather_rows)(own, own[:0] if ghost is None else ghost, index, out)
     return out
 
 @njit(parallel=True, cache=True)
@@ -33,9 +47,9 @@ def _copy(a, out):
 
 
 def copy_of(a: np.ndarray) -> np.ndarray:
-    """A copy of a state field: a parallel numpy copy."""
-    out = np.empty_like(a)
-    _copy(a, out)
+    """A copy of a (C-contiguous) state field: a parallel numpy copy, element by element."""
+    out = np.empty(a.shape, a.dtype)
+    _copy(np.ascontiguousarray(a).reshape(-1), out.reshape(-1))
     return out
 
 

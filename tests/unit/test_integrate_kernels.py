@@ -68,3 +68,14 @@ def test_copy_of_equals_numpy_copy():
     for a in (RNG.normal(size=(N, 3)), RNG.normal(size=N), np.zeros((0, 2))):
         b = copy_of(a)
         assert np.array_equal(a, b) and b is not a and b.dtype == a.dtype
+
+
+def test_gather_equals_numpy_take_for_every_field_shape():
+    from psph.particles import gather
+
+    own, ghost = RNG.normal(size=(N, 3)), RNG.normal(size=(700, 3))
+    index = RNG.permutation(N + 700)
+    for o, g in ((own, ghost), (own[:, 0].copy(), ghost[:, 0].copy()), (own.astype(np.int8), ghost.astype(np.int8))):
+        assert np.array_equal(gather(o, index, g), np.concatenate([o, g])[index])
+    assert np.array_equal(gather(own, index[index < N]), own[index[index < N]])
+    assert np.array_equal(copy_of(own.T), own.T)  # a non-contiguous field is copied, not lost
