@@ -20,13 +20,11 @@ machine (cores, caches, memory, clock), so their combined throughput is the ceil
 
 from __future__ import annotations
 
-import json
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
@@ -93,29 +91,17 @@ def processes_speedup(loop, repeat=3):
     return 2 * alone / together, alone, together
 
 
-def _kernel_seconds_per_step(count, particles, steps):
-    """Median seconds per step of each of `count` single-threaded dam-break processes run at once."""
-    with tempfile.TemporaryDirectory() as tmp:
-        procs = [subprocess.Popen([sys.executable, "-m", "benchmarks.throughput", "--particles", str(particles),
-                                   "--threads", "1", "--steps", str(steps), "--repeat", "3", "--out", f"{tmp}/{k}"],
-                                  stdout=subprocess.DEVNULL) for k in range(count)]
-        for p in procs:
-            p.wait()
-        return [json.loads(Path(f"{tmp}/{k}/throughput.json").read_text())[0]["seconds_per_step"]
-                for k in range(count)]
-
-
 def kernel_copies_speedup(particles=100_000, steps=4, repeat=3):
-    """Throughput of two single-threaded pair-kernel processes at once over one alone; alone and together
-    take turns, and the result is the median of the ratios."""
-    ratios, alone_s, together_s = [], [], []
-    for _ in range(repeat):
-        alone = _kernel_seconds_per_step(1, particles, steps)[0]
-        together = max(_kernel_seconds_per_step(2, particles, steps))
-        ratios.append(2 * alone / together)
-        alone_s.append(alone)
-        together_s.append(together)
-    return statistics.median(ratios), statistics.median(alone_s), statistics.median(together_s)
+    """Throughput of two single-threaded pair-kernel processes at once over one alone
+    (`benchmarks.throughput.Ceiling`); alone and together take turns, and the result is the median of
+    the ratios, with the median seconds per step alone and together."""
+    from benchmarks.throughput import Ceiling, dp_for
+
+    dp = dp_for("dam-break-3d", particles, [])
+    with tempfile.TemporaryDirectory() as tmp, Ceiling("dam-break-3d", dp, [], tmp) as probe:
+        rounds = [probe.seconds(steps) for _ in range(repeat)]
+    return (statistics.median(2 * alone / together for alone, together in rounds),
+            statistics.median(alone for alone, _ in rounds), statistics.median(together for _, together in rounds))
 
 
 def main(argv=None):

@@ -19,6 +19,7 @@ the machine's.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import multiprocessing
 import resource
@@ -84,47 +85,84 @@ def _simulation(case_name, dp, overrides, out, comm=None):
 
 
 def _single_thread_worker(conn, case_name, dp, overrides, out):
-    """A ceiling worker: its own simulation on one thread, stepping `steps` steps whenever asked."""
+    """A ceiling worker: its own simulation on one thread, stepping `steps` steps whenever asked (None: stop)."""
     numba.set_num_threads(1)
     _, sim = _simulation(case_name, dp, overrides, out)
     sim.integrator.step(sim.ps, 0.0, 0)  # warm-up
     step = 1
     conn.send("ready")
-    while steps := conn.recv():
+    while (steps := conn.recv()) is not None:
         conn.send(_timed_steps(sim, steps, step)["wall"])
         step += steps
 
 
+class WorkerDied(RuntimeError):
+    pass
+
+
 class Ceiling:
     """Two single-threaded copies of the simulation in processes of their own, so that each round can
-    measure the throughput two workers get on this machine at that moment (see the module's text)."""
+    measure the throughput two workers get on this machine at that moment (see the module's text).
+    A context manager: the workers, each holding a whole simulation, stop when it ends."""
 
     def __init__(self, case_name, dp, overrides, out):
         ctx = multiprocessing.get_context("spawn")  # a fork would inherit the OpenMP thread pool
         self.workers = []
-        for k in range(2):
-            parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_single_thread_worker, daemon=True,
-                               args=(child, case_name, dp, overrides, Path(out) / f"ceiling-{k}"))
-            proc.start()
-            self.workers.append((proc, parent))
-        for _, conn in self.workers:
-            conn.recv()
+        try:
+            for k in range(2):
+                parent, child = ctx.Pipe()
+                proc = ctx.Process(target=_single_thread_worker, daemon=True,
+                                   args=(child, case_name, dp, overrides, Path(out) / f"ceiling-{k}"))
+                proc.start()
+                child.close()  # else a worker that dies leaves the pipe open and recv() waits forever
+                self.workers.append((proc, parent))
+            for k in range(2):
+                self._receive(k)
+        except BaseException:
+            self.close()
+            raise
 
-    def round(self, steps) -> float:
-        """Twice one copy's seconds per step alone over the slower copy's with both running at once."""
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _receive(self, k):
+        proc, conn = self.workers[k]
+        try:
+            return conn.recv()
+        except EOFError:
+            proc.join(5)
+            raise WorkerDied(f"ceiling worker {k} stopped (exit code {proc.exitcode})") from None
+
+    def seconds(self, steps) -> tuple[float, float]:
+        """Seconds per step of one copy alone, then of the slower copy with both running at once."""
         (_, a), (_, b) = self.workers
         a.send(steps)
-        alone = a.recv()
+        alone = self._receive(0)
         a.send(steps)
         b.send(steps)
-        together = max(a.recv(), b.recv())
+        return alone, max(self._receive(0), self._receive(1))
+
+    def round(self, steps) -> float:
+        """The two workers' throughput over one's: twice one copy's time alone over the pair's side by side."""
+        alone, together = self.seconds(steps)
         return 2 * alone / together
 
     def close(self):
         for proc, conn in self.workers:
-            conn.send(0)
+            try:
+                conn.send(None)
+            except OSError:
+                pass  # it has stopped already
+        for proc, conn in self.workers:
             proc.join(timeout=60)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
+            conn.close()
+        self.workers = []
 
 
 def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=None, ceiling=False):
@@ -133,7 +171,6 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
     first thread count is the median of ratios measured back to back. With `ceiling`, each repeat also
     measures the machine's two-worker ceiling (class Ceiling) right after the thread counts' turns."""
     case, sim = _simulation(case_name, dp, overrides, out, comm)
-    probe = Ceiling(case_name, dp, overrides, out) if ceiling else None
     step = 0
     for threads in thread_counts:  # warm-up (compiles on a cold cache, starts each thread pool)
         numba.set_num_threads(threads)
@@ -142,7 +179,7 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
     pairs, scanned = pair_counts(sim.rhs, sim.ps)
     runs = {t: [] for t in thread_counts}
     ceilings = []
-    try:
+    with Ceiling(case_name, dp, overrides, out) if ceiling else contextlib.nullcontext() as probe:
         for _ in range(repeat):
             for threads in thread_counts:
                 numba.set_num_threads(threads)
@@ -150,9 +187,6 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
                 step += steps
             if probe:
                 ceilings.append(probe.round(steps))
-    finally:
-        if probe:
-            probe.close()
     state = sim.ps.nbytes()
     step_peak = step_temporaries_bytes(sim, step)
     n = len(sim.ps)
@@ -165,7 +199,7 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
         ratios = [a["wall"] / b["wall"] for a, b in zip(runs[base], runs[threads])]
         speedup = statistics.median(ratios)
         row_ceiling = {}
-        if ceilings:
+        if ceilings and base == 1 and threads == 2:  # the ceiling is that of two single-threaded workers
             row_ceiling = {"ceiling": statistics.median(ceilings), "all_ceilings": ceilings,
                            "efficiency": statistics.median(r / c for r, c in zip(ratios, ceilings)),
                            "all_speedups": ratios}
@@ -224,7 +258,7 @@ def main(argv=None):
                   f"bytes/particle: state {r['state_bytes_per_particle']:.0f}, "
                   f"during a step {r['step_bytes_per_particle']:.0f} "
                   f"(peak RSS of the process {r['peak_rss_bytes_per_particle']:.0f})", flush=True)
-            if "ceiling" in r and r["threads"] != r["speedup_base_threads"]:
+            if "ceiling" in r:
                 print(f"    speed-ups by round {_listed(r['all_speedups'])}; two processes' ceiling by round "
                       f"{_listed(r['all_ceilings'])} (median {r['ceiling']:.2f}x); efficiency {r['efficiency']:.2f}",
                       flush=True)

@@ -19,14 +19,14 @@ from psph.physics.walls import mdbc_kernel
 
 VISCOSITY = {"none": fluid.VISC_NONE, "artificial": fluid.VISC_ARTIFICIAL, "laminar": fluid.VISC_LAMINAR}
 DIFFUSION = {"none": fluid.DIFF_NONE, "molteni": fluid.DIFF_MOLTENI, "fourtakas": fluid.DIFF_FOURTAKAS}
-# what the pair kernels read of a neighbour, and so what a halo carries
 # The pair kernel's threads take work items of this many chunks (of fluid.CHUNK particles) at a time,
-# dynamically: wall and surface chunks do less work. 2 threads at 1e5 particles (benchmarks.throughput):
-# 16-32 chunks gave the kernel 1.94-1.95x, 2 chunks 1.89x, 64 1.92x, a static split 1.87x (long runs of
-# neighbouring particles share their neighbours' cache lines). A small scene gets smaller items, so that
-# each thread still has several.
+# dynamically: wall and surface chunks do less work. The kernel alone on 2 threads, 3D dam break at 1e5,
+# 15 interleaved rounds: 16-32 chunks 1.94-1.95x, 2 chunks 1.89x, 64 1.92x, a static split 1.87x (likely
+# because a thread's longer run of neighbouring particles reuses more of the neighbours' cache lines; not
+# measured). A small scene gets smaller items, so that each thread still has several.
 CHUNKS_PER_ITEM = 16
 MIN_ITEMS_PER_THREAD = 8
+# what the pair kernels read of a neighbour, and so what a halo carries
 HALO_FIELDS = ("pos", "vel", "rho", "mass", "kind", "gid")
 
 
@@ -112,6 +112,8 @@ class FluidRHS:
         n_own = len(ps)
         perm = None
         if ghosts is None:
+            if cell_start is None:  # the decomposition said there would be ghosts
+                cell_start = sort_by_cell(ps["pos"], ps["gid"], grid)[1]
             arr = {k: ps[k] for k in names}
             active = np.ones(n_own, np.bool_)
         else:

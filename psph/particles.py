@@ -8,7 +8,7 @@ from numba import njit, prange
 
 @njit(parallel=True, cache=True)
 def _gather(own, ghost, index, out):
-    """out[i] = own[index[i]], or ghost[index[i] - len(own)] past the owned rows (exact copies); 1-D."""
+    """out[i] = own[index[i]], or ghost[index[i] - len(own)] past the owned rows (exact copies), 1-D fields."""
     n_own = own.shape[0]
     for i in prange(index.shape[0]):
         j = index[i]
@@ -20,7 +20,7 @@ def _gather(own, ghost, index, out):
 
 @njit(parallel=True, cache=True)
 def _gather_rows(own, ghost, index, out):
-    """_gather for (n, d) arrays, element by element: a row assignment per particle ran 2-3x slower."""
+    """_gather for (n, d) fields, element by element: a row assignment per particle ran 2-3x slower."""
     n_own, d = own.shape[0], own.shape[1]
     for i in prange(index.shape[0]):
         j = index[i]
@@ -35,10 +35,14 @@ def _gather_rows(own, ghost, index, out):
 def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, out: np.ndarray | None = None):
     """Rows of `own` (followed by `ghost`) in the order `index`: a parallel numpy take (into `out` if given,
     which must not overlap what it reads)."""
+    shape = (len(index),) + own.shape[1:]
     if out is None:
-        out = np.empty((len(index),) + own.shape[1:], own.dtype)
+        out = np.empty(shape, own.dtype)
+    elif out.shape != shape or out.dtype != own.dtype:  # the kernel checks no bounds
+        raise ValueError(f"gather into {out.dtype} {out.shape}: needs {own.dtype} {shape}")
     (_gather if own.ndim == 1 else _gather_rows)(own, own[:0] if ghost is None else ghost, index, out)
     return out
+
 
 @njit(parallel=True, cache=True)
 def _copy(a, out):
@@ -47,7 +51,8 @@ def _copy(a, out):
 
 
 def copy_of(a: np.ndarray) -> np.ndarray:
-    """A copy of a (C-contiguous) state field: a parallel numpy copy, element by element."""
+    """A C-contiguous copy of a state field, element by element in parallel (a state field is C-contiguous
+    already; any other array is first made so)."""
     out = np.empty(a.shape, a.dtype)
     _copy(np.ascontiguousarray(a).reshape(-1), out.reshape(-1))
     return out

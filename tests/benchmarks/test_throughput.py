@@ -2,6 +2,8 @@
 
 import math
 
+import pytest
+
 from benchmarks import throughput
 from psph.assemble import CHUNKS_PER_ITEM, MIN_ITEMS_PER_THREAD, work_item_chunks
 from psph.physics.fluid import CHUNK
@@ -14,8 +16,11 @@ def test_work_items_are_large_but_every_thread_gets_several():
             items = work_item_chunks(n, threads)
             assert 1 <= items <= CHUNKS_PER_ITEM
             n_chunks = math.ceil(n / CHUNK)
-            if items > 1:  # smaller items only where a thread would otherwise get fewer than its share
-                assert n_chunks // items >= MIN_ITEMS_PER_THREAD * threads
+            share = MIN_ITEMS_PER_THREAD * threads
+            if items > 1:  # every thread gets its share of items...
+                assert n_chunks // items >= share
+            if items < CHUNKS_PER_ITEM:  # ...and items are only as small as that needs
+                assert n_chunks // (items + 1) < share
 
 
 def test_ceiling_rounds_are_measured_beside_the_threads(tmp_path):
@@ -26,3 +31,8 @@ def test_ceiling_rounds_are_measured_beside_the_threads(tmp_path):
     assert len(two["all_ceilings"]) == 2 and len(two["all_speedups"]) == 2
     assert all(0.2 < c < 10 for c in two["all_ceilings"])  # twice one alone over two side by side
     assert two["efficiency"] > 0 and two["speedup_base_threads"] == 1
+
+
+def test_ceiling_reports_a_worker_that_dies_instead_of_waiting_forever(tmp_path):
+    with pytest.raises(throughput.WorkerDied, match="ceiling worker 0 stopped"):
+        throughput.Ceiling("dam-break-3d", 1.0, [], tmp_path)  # dp = 1 m: the case refuses it in the worker

@@ -79,3 +79,13 @@ def test_gather_equals_numpy_take_for_every_field_shape():
         assert np.array_equal(gather(o, index, g), np.concatenate([o, g])[index])
     assert np.array_equal(gather(own, index[index < N]), own[index[index < N]])
     assert np.array_equal(copy_of(own.T), own.T)  # a non-contiguous field is copied, not lost
+
+
+def test_gather_into_checks_its_output():
+    from psph.particles import gather
+
+    own = RNG.normal(size=(10, 3))
+    with pytest.raises(ValueError, match="needs float64"):
+        gather(own, np.arange(5), out=np.empty((3, 3)))  # too short: the kernel would write past it
+    with pytest.raises(ValueError):
+        gather(own, np.arange(5), out=np.empty((5, 3), np.float32))

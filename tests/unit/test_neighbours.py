@@ -125,6 +125,34 @@ def test_periodic_pairs_through_halo_equal_minimum_image(dim, split):
     assert set(found) == brute_pairs(pos, pos, support, box=hi - lo, periodic=periodic)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_periodic_images_equal_batch_by_batch_concatenation(dim):
+    """The halo gathers images (images of images at the corners) straight into one array per field: the
+    same rows as appending each batch of the plan to the owned particles and the ghosts so far."""
+    rng = np.random.default_rng(17 + dim)
+    n = 400
+    lo, hi = np.zeros(dim), np.array([1.0, 0.8, 0.6][:dim])
+    fields = {"pos": rng.uniform(lo, hi, (n, dim)), "gid": np.arange(n, dtype=np.int64),
+              "kind": rng.integers(0, 2, n).astype(np.int8), "rho": rng.uniform(990, 1010, n),
+              "tau": rng.normal(size=(n, 6))}
+    ps = ParticleSet(fields)
+    dec = Decomposition(None, lo, hi, (True,) * dim, 0.19)
+    names = tuple(fields)
+    ghosts = dec.halo(ps, names)
+    expected = {k: v[:0] for k, v in fields.items()}
+    for idx, a, shift in dec._image_plan(fields["pos"], None):
+        for k in names:
+            rows = np.concatenate([fields[k], expected[k]])[idx].copy()
+            if k == "pos":
+                rows[:, a] += shift
+            expected[k] = np.concatenate([expected[k], rows])
+    assert len(expected["pos"]) > n // 2  # corners and edges: several batches
+    for k in names:
+        assert ghosts[k].dtype == fields[k].dtype and np.array_equal(ghosts[k], expected[k]), k
+    fields["rho"] += 1.0
+    assert np.array_equal(dec.refresh(ps, ("rho",))["rho"], expected["rho"] + 1.0)  # the same plan, no pos
+
+
 CASE = """
 [case]
 name = "t"
