@@ -15,9 +15,7 @@ import time
 
 import numba
 
-from benchmarks.common import load_case
-from benchmarks.throughput import dp_for
-from psph.simulation import Simulation
+from benchmarks.throughput import dp_for, simulation_for
 
 KIND_ARG, ACTIVE_ARG = 7, 8  # positions of kind and active in the fluid kernel's arguments
 
@@ -53,8 +51,7 @@ def main(argv=None):
     numba.set_num_threads(1)
     for target in args.particles:
         dp = dp_for("dam-break-3d", target, [])
-        case, text = load_case("dam-break-3d", [f"numerics.dp={dp!r}", "run.vtu=false"])
-        sim = Simulation(case, text, "benchmark-results/boundary-cost", log=lambda s: None)
+        _, sim = simulation_for("dam-break-3d", dp, [], "benchmark-results/boundary-cost")
         sim.integrator.step(sim.ps, 0.0, 0)  # compiles, sorts
         fluid = seconds_per_particle(sim, True, args.repeat)
         wall = seconds_per_particle(sim, False, args.repeat)

@@ -77,7 +77,8 @@ def step_temporaries_bytes(sim, step_index) -> int:
         tracemalloc.stop()
 
 
-def _simulation(case_name, dp, overrides, out, comm=None):
+def simulation_for(case_name, dp, overrides, out, comm=None):
+    """A built-in case at spacing dp, quiet, without ParaView output, ready to step (output prepared)."""
     case, text = load_case(case_name, overrides + [f"numerics.dp={dp!r}", "run.vtu=false"])
     sim = Simulation(case, text, out, comm=comm, log=lambda s: None)
     sim._prepare_output(append=False)
@@ -87,7 +88,7 @@ def _simulation(case_name, dp, overrides, out, comm=None):
 def _single_thread_worker(conn, case_name, dp, overrides, out):
     """A ceiling worker: its own simulation on one thread, stepping `steps` steps whenever asked (None: stop)."""
     numba.set_num_threads(1)
-    _, sim = _simulation(case_name, dp, overrides, out)
+    _, sim = simulation_for(case_name, dp, overrides, out)
     sim.integrator.step(sim.ps, 0.0, 0)  # warm-up
     step = 1
     conn.send("ready")
@@ -170,7 +171,7 @@ def measure(case_name, dp, thread_counts, steps, repeat, overrides, out, comm=No
     so a burst of load from elsewhere on a shared machine hits them alike, and the speed-up over the
     first thread count is the median of ratios measured back to back. With `ceiling`, each repeat also
     measures the machine's two-worker ceiling (class Ceiling) right after the thread counts' turns."""
-    case, sim = _simulation(case_name, dp, overrides, out, comm)
+    case, sim = simulation_for(case_name, dp, overrides, out, comm)
     step = 0
     for threads in thread_counts:  # warm-up (compiles on a cold cache, starts each thread pool)
         numba.set_num_threads(threads)

@@ -53,8 +53,7 @@ class Simulation:
         if restart is not None:
             self.ps = self._from_checkpoint(restart)
         else:
-            full = build_particles(case)
-            self.ps = self.dec.select_own(full, pair_cost_weights(full["kind"]))
+            self.ps = self._own_part(build_particles(case))
             self._add_state_fields()
         self.n_total = int(self.dec.sum(len(self.ps)))
         self.rhs = FluidRHS(case, self.dec)
@@ -103,8 +102,7 @@ class Simulation:
         self.next_series = float(attrs["next_series"])
         self.snap_index = int(attrs["snap_index"])
         self.pvd_entries = [tuple(e) for e in json.loads(attrs.get("pvd", "[]"))]
-        full = ParticleSet(fields)
-        self.ps = self.dec.select_own(full, pair_cost_weights(full["kind"]))
+        self.ps = self._own_part(ParticleSet(fields))
         self._add_state_fields()
         return self.ps
 
@@ -282,6 +280,10 @@ class Simulation:
             fields.update({k: v for k, v in hdf5.ordered_by_id(g_cur).items() if k != "gid"})
             self.write_snapshot(name="last_good", fields=fields)
             self.say(f"last good state (step {step}, t = {t:.6g} s) kept in {self.out / 'snapshots' / 'last_good.h5'}")
+
+    def _own_part(self, full: ParticleSet) -> ParticleSet:
+        """This rank's slab of a set every rank holds in full, the slabs cut by pair-kernel work."""
+        return self.dec.select_own(full, pair_cost_weights(full["kind"]))
 
     def _rebalance(self):
         weights = pair_cost_weights(self.ps["kind"])
