@@ -28,6 +28,9 @@ CHUNKS_PER_ITEM = 16
 MIN_ITEMS_PER_THREAD = 8
 # what the pair kernels read of a neighbour, and so what a halo carries
 HALO_FIELDS = ("pos", "vel", "rho", "mass", "kind", "gid")
+# fields the pair and wall kernels read as (d, n) rows, so that a lane's loads are contiguous; the
+# neighbourhood gathers them into that layout in the same pass that merges owned and ghost particles
+ROW_FIELDS = ("pos", "vel", "velv", "tau")
 
 
 def switches_for(case: Case) -> fluid.Switches:
@@ -98,8 +101,9 @@ class FluidRHS:
 
     def neighbourhood(self, ps: ParticleSet, names) -> tuple[dict, np.ndarray, np.ndarray | None, np.ndarray]:
         """Sort `ps` into canonical order (in place), fetch its ghosts, and return the fields `names` of
-        owned + ghost particles merged in canonical order: (arrays, active = owned, perm or None, cell_start).
-        perm[i] is the owned index of merged particle i (ghosts past the owned count); None without ghosts."""
+        owned + ghost particles merged in canonical order: (arrays, active = owned, perm or None, cell_start),
+        the ROW_FIELDS among them as (d, n) rows. perm[i] is the owned index of merged particle i (ghosts past
+        the owned count); None without ghosts."""
         t0 = time.perf_counter()
         grid = self.grid
         # with ghosts, the cell starts come from the merged sort below
@@ -114,7 +118,7 @@ class FluidRHS:
         if ghosts is None:
             if cell_start is None:  # the decomposition said there would be ghosts
                 cell_start = sort_by_cell(ps["pos"], ps["gid"], grid)[1]
-            arr = {k: ps[k] for k in names}
+            arr = {k: rows_of(ps[k]) if k in ROW_FIELDS else ps[k] for k in names}
             active = np.ones(n_own, np.bool_)
         else:
             perm, cell_start = sort_by_cell(np.concatenate([ps["pos"], ghosts["pos"]]),
@@ -134,10 +138,8 @@ class FluidRHS:
         t3 = time.perf_counter()
         if self.mdbc:
             self._wall_state(ps, arr, active, perm, cell_start)
-        # the pair kernel reads positions and velocities as (dim, n) rows; the (n, dim) copies can go
-        X = rows_of(arr.pop("pos"))
-        V = rows_of(arr.pop("vel"))
-        VV = rows_of(arr.pop("velv")) if self.no_slip else V
+        X, V = arr["pos"], arr["vel"]
+        VV = arr["velv"] if self.no_slip else V
         n = X.shape[1]
         p, c = np.empty(n), np.empty(n)
         nm = case.numerics
@@ -153,7 +155,7 @@ class FluidRHS:
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
         with numba.parallel_chunksize(work_item_chunks(n, numba.get_num_threads())):
             self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
-                        rows_of(arr["tau"]) if sw.sps else _DUMMY2,  # rows: lanes load them contiguously
+                        arr["tau"] if sw.sps else _DUMMY2,
                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,
@@ -173,14 +175,14 @@ class FluidRHS:
         if perm is None:
             ps["rho"][:] = rho_w
             if self.no_slip:
-                ps["velv"][:] = velv
+                ps["velv"][:] = velv.T
             arr["rho"], arr["velv"] = rho_w, velv
             return
         own = perm[active]
         ps["rho"][own] = rho_w[active]
         names = ("rho", "velv") if self.no_slip else ("rho",)
         if self.no_slip:
-            ps["velv"][own] = velv[active]
+            ps["velv"][own] = velv[:, active].T
         arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
 
 
@@ -205,8 +207,9 @@ def work_item_chunks(n: int, threads: int) -> int:
 
 
 def _merged(ps, ghosts, names, perm):
-    """Owned and ghost rows in the merged canonical order perm (indices past the owned ones are ghosts)."""
-    return {k: gather(ps[k], perm, ghosts[k]) for k in names}
+    """Owned and ghost rows in the merged canonical order perm (indices past the owned ones are ghosts),
+    the ROW_FIELDS transposed."""
+    return {k: gather(ps[k], perm, ghosts[k], transposed=k in ROW_FIELDS) for k in names}
 
 
 def _is_identity(order: np.ndarray) -> bool:

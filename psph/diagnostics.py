@@ -10,8 +10,8 @@ from psph.neighbours import MAX_ROWS, neighbour_rows
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def _count(pos, kind, active, origin, cell, ncell, support, cell_start):
-    n = pos.shape[0]
-    dim = pos.shape[1]
+    """pos as (dim, n) rows, as the neighbourhood gives them."""
+    dim, n = pos.shape
     s2 = support * support
     pairs = np.zeros(n, np.int64)
     scanned = np.zeros(n, np.int64)
@@ -19,7 +19,7 @@ def _count(pos, kind, active, origin, cell, ncell, support, cell_start):
         if not active[i]:
             continue
         rows = np.empty((MAX_ROWS, 2), np.int64)
-        n_rows = neighbour_rows(pos[i], origin, cell, ncell, support, cell_start, rows)
+        n_rows = neighbour_rows(pos[:, i].copy(), origin, cell, ncell, support, cell_start, rows)
         for k in range(n_rows):
             for j in range(rows[k, 0], rows[k, 1]):
                 if kind[i] != 0 and kind[j] != 0:
@@ -27,7 +27,7 @@ def _count(pos, kind, active, origin, cell, ncell, support, cell_start):
                 scanned[i] += 1
                 r2 = 0.0
                 for a in range(dim):
-                    d = pos[i, a] - pos[j, a]
+                    d = pos[a, i] - pos[a, j]
                     r2 += d * d
                 if r2 < s2 and j != i:
                     pairs[i] += 1

@@ -32,15 +32,35 @@ def _gather_rows(own, ghost, index, out):
                 out[i, k] = ghost[j - n_own, k]
 
 
-def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, out: np.ndarray | None = None):
+@njit(parallel=True, cache=True)
+def _gather_transposed(own, ghost, index, out):
+    """_gather_rows writing out[:, i]: the (d, n) layout the pair kernels read, in the same pass."""
+    n_own, d = own.shape[0], own.shape[1]
+    for i in prange(index.shape[0]):
+        j = index[i]
+        if j < n_own:
+            for k in range(d):
+                out[k, i] = own[j, k]
+        else:
+            for k in range(d):
+                out[k, i] = ghost[j - n_own, k]
+
+
+def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, out: np.ndarray | None = None,
+           transposed: bool = False):
     """Rows of `own` (followed by `ghost`) in the order `index`: a parallel numpy take (into `out` if given,
-    which must not overlap what it reads)."""
+    which must not overlap what it reads). `transposed` (for (n, d) fields): as a C-contiguous (d, n) array."""
     shape = (len(index),) + own.shape[1:]
+    if transposed:
+        if own.ndim != 2:
+            raise ValueError(f"a transposed gather needs an (n, d) field, not {own.shape}")
+        shape = shape[::-1]
     if out is None:
         out = np.empty(shape, own.dtype)
     elif out.shape != shape or out.dtype != own.dtype:  # the kernel checks no bounds
         raise ValueError(f"gather into {out.dtype} {out.shape}: needs {own.dtype} {shape}")
-    (_gather if own.ndim == 1 else _gather_rows)(own, own[:0] if ghost is None else ghost, index, out)
+    kernel = _gather_transposed if transposed else (_gather if own.ndim == 1 else _gather_rows)
+    kernel(own, own[:0] if ghost is None else ghost, index, out)
     return out
 
 

@@ -61,9 +61,10 @@ def solve_small(a, b):
 def mdbc_kernel(dim: int, kern: int, no_slip: bool):
 
     @njit(parallel=True, cache=True, error_model="numpy")
-    def wall_state(pos, vel, rho, mass, kind, active, offset, origin, cell, ncell, cell_start, prm,
+    def wall_state(X, V, rho, mass, kind, active, offset, origin, cell, ncell, cell_start, prm,
                    rho_out, velv_out):
-        n = pos.shape[0]
+        """Positions X, velocities V and the output velv_out as (dim, n) rows, as the pair kernel reads them."""
+        n = X.shape[1]
         h = prm[P_H]
         a_d = prm[P_AD]
         rho0 = prm[P_RHO0]
@@ -75,7 +76,7 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool):
             rows = np.empty((MAX_ROWS, 2), np.int64)
             xg = np.empty(dim)
             for a in range(dim):
-                xg[a] = pos[b, a] + offset[b, a]
+                xg[a] = X[a, b] + offset[b, a]
             n_rows = neighbour_rows(xg, origin, cell, ncell, support, cell_start, rows)
             mat = np.zeros((dim + 1, dim + 1))
             # column 0: mass (for rho_g, grad rho_g); columns 1..dim: momentum per volume (for v_g)
@@ -87,7 +88,7 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool):
                         continue
                     r2 = 0.0
                     for a in range(dim):
-                        d[a] = pos[j, a] - xg[a]
+                        d[a] = X[a, j] - xg[a]
                         r2 += d[a] * d[a]
                     if r2 >= s2:
                         continue
@@ -98,20 +99,20 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool):
                     mat[0, 0] += vol * w
                     rhs[0, 0] += mass[j] * w
                     for c in range(dim):
-                        rhs[0, c + 1] += vol * w * vel[j, c]
+                        rhs[0, c + 1] += vol * w * V[c, j]
                     for a in range(dim):
                         mat[0, a + 1] += vol * d[a] * w
                         mat[a + 1, 0] += vol * f * d[a]
                         rhs[a + 1, 0] += mass[j] * f * d[a]
                         for c in range(dim):
-                            rhs[a + 1, c + 1] += vol * f * d[a] * vel[j, c]
+                            rhs[a + 1, c + 1] += vol * f * d[a] * V[c, j]
                         for c in range(dim):
                             mat[a + 1, c + 1] += vol * f * d[a] * d[c]
             shepard = mat[0, 0]
             if shepard <= 0.0:
                 rho_out[b] = rho0
                 for a in range(dim):
-                    velv_out[b, a] = vel[b, a]
+                    velv_out[a, b] = V[a, b]
                 continue
             rho_s = rhs[0, 0] / shepard
             v_s = np.empty(dim)
@@ -133,6 +134,6 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool):
                     v_s[a] = rhs[0, a + 1]
             rho_out[b] = rb
             for a in range(dim):
-                velv_out[b, a] = 2.0 * vel[b, a] - v_s[a] if no_slip else vel[b, a]
+                velv_out[a, b] = 2.0 * V[a, b] - v_s[a] if no_slip else V[a, b]
 
     return wall_state
