@@ -79,6 +79,10 @@ def test_gather_equals_numpy_take_for_every_field_shape():
         assert np.array_equal(gather(o, index, g), np.concatenate([o, g])[index])
     assert np.array_equal(gather(own, index[index < N]), own[index[index < N]])
     assert np.array_equal(copy_of(own.T), own.T)  # a non-contiguous field is copied, not lost
+    rows = gather(own, index, ghost, transposed=True)  # the pair kernels' (d, n) layout
+    assert rows.flags.c_contiguous and np.array_equal(rows, np.concatenate([own, ghost])[index].T)
+    with pytest.raises(ValueError, match="needs an"):
+        gather(own[:, 0].copy(), index[index < N], transposed=True)
 
 
 def test_gather_into_checks_its_output():
