@@ -99,17 +99,24 @@ class FluidRHS:
         return (HALO_FIELDS + (("offset",) if self.mdbc else ()) + (("tau",) if self.sw.sps else ())
                 + (("velv",) if self.no_slip else ()))
 
-    def neighbourhood(self, ps: ParticleSet, names) -> tuple[dict, np.ndarray, np.ndarray | None, np.ndarray]:
+    def neighbourhood(self, ps: ParticleSet, names, reorder: bool = True
+                      ) -> tuple[dict, np.ndarray, np.ndarray | None, np.ndarray]:
         """Sort `ps` into canonical order (in place), fetch its ghosts, and return the fields `names` of
         owned + ghost particles merged in canonical order: (arrays, active = owned, perm or None, cell_start),
         the ROW_FIELDS among them as (d, n) rows. perm[i] is the owned index of merged particle i (ghosts past
-        the owned count); None without ghosts."""
+        the owned count); None without ghosts.
+
+        With ghosts, `reorder=False` leaves `ps` in its order: the merged order, in which the kernels sum, is
+        canonical whatever the owned order, which only keeps memory access local (once a step is enough)."""
         t0 = time.perf_counter()
         grid = self.grid
-        # with ghosts, the cell starts come from the merged sort below
-        order, cell_start = sort_by_cell(ps["pos"], ps["gid"], grid, starts=not self.dec.has_ghosts)
-        if not _is_identity(order):
-            ps.permute(order)
+        has_ghosts = self.dec.has_ghosts
+        cell_start = None
+        if reorder or not has_ghosts:
+            # with ghosts, the cell starts come from the merged sort below
+            order, cell_start = sort_by_cell(ps["pos"], ps["gid"], grid, starts=not has_ghosts)
+            if not _is_identity(order):
+                ps.permute(order)
         t1 = time.perf_counter()
         ghosts = self.dec.halo(ps, names)
         t2 = time.perf_counter()
@@ -130,10 +137,11 @@ class FluidRHS:
         tm.halo += t2 - t1
         return arr, active, perm, cell_start
 
-    def evaluate(self, ps: ParticleSet) -> Rates:
-        """Rates for the owned particles of `ps`, which this first sorts into canonical order (in place)."""
+    def evaluate(self, ps: ParticleSet, reorder: bool = True) -> Rates:
+        """Rates for the owned particles of `ps`, which this first sorts into canonical order (in place;
+        see `neighbourhood` for `reorder`)."""
         case, grid = self.case, self.grid
-        arr, active, perm, cell_start = self.neighbourhood(ps, self.halo_fields)
+        arr, active, perm, cell_start = self.neighbourhood(ps, self.halo_fields, reorder)
         n_own = len(ps)
         t3 = time.perf_counter()
         if self.mdbc:

@@ -153,7 +153,7 @@ class Integrator:
 
     # ---- steps -------------------------------------------------------------------------------
     def step(self, ps: ParticleSet, t: float, step_index: int) -> float:
-        """Advance one step from t; returns dt. Leaves ps in canonical order of the last evaluation."""
+        """Advance one step from t; returns dt. Leaves ps in the canonical order of an evaluation of the step."""
         if self.kind == "symplectic":
             return self._symplectic(ps, t)
         return self._verlet(ps, t, step_index)
@@ -172,7 +172,9 @@ class Integrator:
         self._move_walls(ps, t + half)
         del rates  # its arrays are as large as the state: free them before the next evaluation
 
-        rates = self.rhs.evaluate(ps)  # may reorder ps, saved fields included
+        # half a step on, the owned particles keep the order of the first evaluation (its locality will
+        # do); the kernels see the canonical merged order all the same. Without ghosts this still sorts.
+        rates = self.rhs.evaluate(ps, reorder=False)  # may reorder ps, saved fields included
         self._update_tau(ps, rates)
         _density_corrector(ps["rho"], ps["rho_n"], rates.drho, dt, ps["kind"], self.dbc, self.rho0)
         _corrector(ps["vel"], ps["pos"], ps["vel_n"], ps["pos_n"], rates.acc, dt)
