@@ -18,7 +18,7 @@ import numpy as np
 from benchmarks.common import load_case
 from benchmarks.throughput import dp_for
 from psph.cases.build import build_particles
-from psph.neighbours import Grid, _cell_keys, sort_by_cell
+from psph.neighbours import Grid, cell_keys, sort_by_cell
 
 
 def main(argv=None):
@@ -39,11 +39,11 @@ def main(argv=None):
     span = int(ps["gid"].max()) + 1
 
     def canonical():
-        cells, keys = _cell_keys(ps["pos"], ps["gid"], grid.origin, grid.cell, grid.ncell, span)
+        cells, keys = cell_keys(grid, span, (ps["pos"], ps["gid"]))
         return np.argsort(keys, kind="stable")
 
     def cell_only():
-        cells, _ = _cell_keys(ps["pos"], ps["gid"], grid.origin, grid.cell, grid.ncell, span)
+        cells, _ = cell_keys(grid, span, (ps["pos"], ps["gid"]))
         return np.argsort(cells, kind="stable")
 
     canonical(), cell_only()  # compile

@@ -110,13 +110,9 @@ class FluidRHS:
         canonical whatever the owned order, which only keeps memory access local (once a step is enough)."""
         t0 = time.perf_counter()
         grid = self.grid
-        has_ghosts = self.dec.has_ghosts
         cell_start = None
-        if reorder or not has_ghosts:
-            # with ghosts, the cell starts come from the merged sort below
-            order, cell_start = sort_by_cell(ps["pos"], ps["gid"], grid, starts=not has_ghosts)
-            if not _is_identity(order):
-                ps.permute(order)
+        if reorder or not self.dec.has_ghosts:
+            cell_start = self._sort_owned(ps, starts=not self.dec.has_ghosts)  # with ghosts: the merged sort's
         t1 = time.perf_counter()
         ghosts = self.dec.halo(ps, names)
         t2 = time.perf_counter()
@@ -124,18 +120,24 @@ class FluidRHS:
         perm = None
         if ghosts is None:
             if cell_start is None:  # the decomposition said there would be ghosts
-                cell_start = sort_by_cell(ps["pos"], ps["gid"], grid)[1]
+                cell_start = self._sort_owned(ps)
             arr = {k: rows_of(ps[k]) if k in ROW_FIELDS else ps[k] for k in names}
             active = np.ones(n_own, np.bool_)
         else:
-            perm, cell_start = sort_by_cell(np.concatenate([ps["pos"], ghosts["pos"]]),
-                                            np.concatenate([ps["gid"], ghosts["gid"]]), grid)
+            perm, cell_start = sort_by_cell(ps["pos"], ps["gid"], grid, ghosts["pos"], ghosts["gid"])
             arr = _merged(ps, ghosts, names, perm)
             active = perm < n_own
         tm = self.times
         tm.neighbours += (t1 - t0) + (time.perf_counter() - t2)
         tm.halo += t2 - t1
         return arr, active, perm, cell_start
+
+    def _sort_owned(self, ps: ParticleSet, starts: bool = True) -> np.ndarray | None:
+        """Put `ps` in canonical order; returns its cell starts (if `starts`)."""
+        order, cell_start = sort_by_cell(ps["pos"], ps["gid"], self.grid, starts=starts)
+        if not _is_identity(order):
+            ps.permute(order)
+        return cell_start
 
     def evaluate(self, ps: ParticleSet, reorder: bool = True) -> Rates:
         """Rates for the owned particles of `ps`, which this first sorts into canonical order (in place;

@@ -42,7 +42,7 @@ class Grid:
         return int(np.prod(self.ncell))
 
 
-KEY_BLOCK = 8192  # particles per parallel block of _cell_keys
+KEY_BLOCK = 8192  # particles per parallel block of _cell_keys_into
 
 
 @njit(cache=True, error_model="numpy")
@@ -73,11 +73,9 @@ def _cell_keys_2d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _cell_keys(pos, gid, origin, cell, ncell, gid_span):
+def _cell_keys_into(pos, gid, origin, cell, ncell, gid_span, cells, keys):
     """Linear cell index (x fastest) of each particle, clamped to the grid, and its sort key cell * span + gid."""
     n = pos.shape[0]
-    cells = np.empty(n, np.int64)
-    keys = np.empty(n, np.int64)
     three = pos.shape[1] == 3
     for b in prange((n + KEY_BLOCK - 1) // KEY_BLOCK):
         lo, hi = b * KEY_BLOCK, min(n, (b + 1) * KEY_BLOCK)
@@ -85,6 +83,18 @@ def _cell_keys(pos, gid, origin, cell, ncell, gid_span):
             _cell_keys_3d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi)
         else:
             _cell_keys_2d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi)
+
+
+def cell_keys(grid: Grid, gid_span: int, *parts) -> tuple[np.ndarray, np.ndarray]:
+    """(cells, keys) of the particles of each (pos, gid) part in turn, in one array each: the parts
+    (owned and ghost particles) are not concatenated."""
+    n = sum(len(gid) for _, gid in parts)
+    cells, keys = np.empty(n, np.int64), np.empty(n, np.int64)
+    at = 0
+    for pos, gid in parts:
+        _cell_keys_into(pos, gid, grid.origin, grid.cell, grid.ncell, gid_span, cells[at:at + len(gid)],
+                        keys[at:at + len(gid)])
+        at += len(gid)
     return cells, keys
 
 
@@ -100,12 +110,17 @@ def _cell_starts(cells, n_cells):
     return start
 
 
-def sort_by_cell(pos: np.ndarray, gid: np.ndarray, grid: Grid, starts: bool = True):
-    """Canonical order: returns (order, cell_start) with pos[order] sorted by (cell, gid), cell_start None
-    unless `starts`. The key cell * span + gid with span > every id orders the same whatever span a rank uses."""
-    span = int(gid.max()) + 1 if len(gid) else 1
-    cells, keys = _cell_keys(pos, gid, grid.origin, grid.cell, grid.ncell, span)
-    order = np.argsort(keys, kind="stable")  # timsort: near-linear on the nearly sorted input of a step
+def sort_by_cell(pos: np.ndarray, gid: np.ndarray, grid: Grid, ghost_pos: np.ndarray | None = None,
+                 ghost_gid: np.ndarray | None = None, starts: bool = True):
+    """Canonical order of the particles `pos` (followed by `ghost_pos`, if given): (order, cell_start) with
+    the particles order[k] sorted by (cell, gid) and cell_start[c] the first k in cell c (None unless
+    `starts`). The key cell * span + gid with span > every id orders the same whatever span a rank uses."""
+    parts = [(pos, gid)] + ([] if ghost_pos is None else [(ghost_pos, ghost_gid)])
+    span = max((int(g.max()) + 1 for _, g in parts if len(g)), default=1)
+    cells, keys = cell_keys(grid, span, *parts)
+    # timsort: near-linear on the nearly sorted input of a step. A counting sort by cell with the ids then
+    # ordered within each cell took 1.2 ms against 0.6 ms (+ 0.3 for the starts) at 1e5 particles.
+    order = np.argsort(keys, kind="stable")
     return order, _cell_starts(cells, grid.n_cells) if starts else None
 
 

@@ -194,17 +194,43 @@ def test_grid_rejects_too_many_rows():
 @pytest.mark.parametrize("dim", [2, 3])
 def test_cell_keys_equal_numpy_on_and_off_cell_faces(dim):
     """The blocked, vectorised cell keys give numpy's floor((x - origin) / cell), clamped, x fastest."""
-    from psph.neighbours import KEY_BLOCK, _cell_keys
+    from psph.neighbours import KEY_BLOCK, cell_keys
 
     rng = np.random.default_rng(3)
-    origin, cell = -0.5 * np.ones(dim), 0.0481
-    ncell = np.array([125, 95, 12][:dim], np.int64)
+    grid = Grid(-0.5 * np.ones(dim), 0.0481, np.array([125, 95, 12][:dim], np.int64), 0.0962)
     for n in (0, 1, KEY_BLOCK - 1, KEY_BLOCK + 1, 3 * KEY_BLOCK + 17):
         pos = rng.uniform(-1.0, 6.5, (n, dim))  # some beyond the grid: clamped
-        pos[: n // 5] = np.round(pos[: n // 5] / cell) * cell + origin  # on cell faces
+        pos[: n // 5] = np.round(pos[: n // 5] / grid.cell) * grid.cell + grid.origin  # on cell faces
         gid = rng.permutation(n).astype(np.int64)
         lin = np.zeros(n, np.int64)
         for a in range(dim - 1, -1, -1):
-            lin = lin * ncell[a] + np.clip(np.floor((pos[:, a] - origin[a]) / cell).astype(np.int64), 0, ncell[a] - 1)
-        cells, keys = _cell_keys(pos, gid, origin, cell, ncell, n + 1)
+            lin = lin * grid.ncell[a] + np.clip(np.floor((pos[:, a] - grid.origin[a]) / grid.cell).astype(np.int64),
+                                                0, grid.ncell[a] - 1)
+        cells, keys = cell_keys(grid, n + 1, (pos, gid))
         assert np.array_equal(cells, lin) and np.array_equal(keys, lin * (n + 1) + gid)
+        k = n // 3  # two parts, as owned and ghost particles: the same keys, nothing concatenated
+        two = cell_keys(grid, n + 1, (pos[:k], gid[:k]), (pos[k:], gid[k:]))
+        assert np.array_equal(two[0], lin) and np.array_equal(two[1], keys)
+
+
+@pytest.mark.parametrize("n_ghost", [0, 1, 500])
+def test_canonical_sort_equals_argsort_of_cell_and_id(n_ghost):
+    """The canonical sort of owned particles with ghosts past them gives the argsort of cell * span + id
+    over both, for shuffled, nearly sorted and crowded input; and its cell starts."""
+    rng = np.random.default_rng(11)
+    grid = Grid.covering(np.zeros(3), np.array([1.0, 0.6, 0.3]), 0.1, 2)
+    n = 3000
+    pos = rng.uniform(0, 1, (n + n_ghost, 3)) * [1.0, 0.6, 0.3]
+    pos[:200] = pos[0]  # one crowded cell
+    gid = rng.permutation(n + n_ghost).astype(np.int64)
+    from psph.neighbours import cell_keys
+
+    for _ in ("random input", "nearly sorted input"):
+        cells = cell_keys(grid, 1, (pos, gid))[0]
+        want = np.argsort(cells * (n + n_ghost) + gid)
+        order, start = sort_by_cell(pos[:n], gid[:n], grid, pos[n:], gid[n:]) if n_ghost else sort_by_cell(pos, gid, grid)
+        assert np.array_equal(order, want)
+        assert np.array_equal(start, np.searchsorted(cells[want], np.arange(grid.n_cells + 1)))
+        # next: the owned particles in canonical order, then jostled (a time step's nearly sorted input)
+        idx = np.concatenate([want[want < n], np.arange(n, n + n_ghost)])
+        pos, gid = pos[idx] + rng.normal(0, 0.01, pos.shape), gid[idx]
