@@ -12,7 +12,7 @@ import numpy as np
 from psph.config import Case
 from psph.kernels import KERNELS, normalisation
 from psph.neighbours import Grid, sort_by_cell
-from psph.particles import ParticleSet, gather, rows_of
+from psph.particles import ParticleSet, gather, is_identity, rows_of
 from psph.physics import fluid
 from psph.physics.eos import pressure_and_sound_speed
 from psph.physics.walls import mdbc_kernel
@@ -135,7 +135,7 @@ class FluidRHS:
     def _sort_owned(self, ps: ParticleSet, starts: bool = True) -> np.ndarray | None:
         """Put `ps` in canonical order; returns its cell starts (if `starts`)."""
         order, cell_start = sort_by_cell(ps["pos"], ps["gid"], self.grid, starts=starts)
-        if not _is_identity(order):
+        if not is_identity(order):
             ps.permute(order)
         return cell_start
 
@@ -221,6 +221,3 @@ def _merged(ps, ghosts, names, perm):
     the ROW_FIELDS transposed."""
     return {k: gather(ps[k], perm, ghosts[k], transposed=k in ROW_FIELDS) for k in names}
 
-
-def _is_identity(order: np.ndarray) -> bool:
-    return bool(np.all(order == np.arange(len(order))))

@@ -65,6 +65,16 @@ def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, 
 
 
 @njit(parallel=True, cache=True)
+def is_identity(order):
+    """order[i] == i for every i (a sort that moved nothing), in parallel: serial it was 0.5 ms a step at 1e5."""
+    moved = 0
+    for i in prange(order.shape[0]):
+        if order[i] != i:
+            moved += 1
+    return moved == 0
+
+
+@njit(parallel=True, cache=True)
 def _copy(a, out):
     for i in prange(a.shape[0]):
         out[i] = a[i]

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from psph.decomposition.faces import near_faces, wrap_axis
 from psph.errors import SimulationDiverged
 from psph.particles import ParticleSet, gather as gather_rows
 
@@ -151,14 +152,10 @@ class Decomposition:
             self._hand_over(ps, sends)
 
     def _wrap(self, ps):
-        pos = ps["pos"]
+        ref = ps["pos_ref"] if "pos_ref" in ps else ps["pos"][:0]
         for a, per in enumerate(self.periodic):
             if per:
-                for mask, shift in ((pos[:, a] < self.lo[a], self.length[a]), (pos[:, a] >= self.hi[a], -self.length[a])):
-                    if mask.any():
-                        pos[mask, a] += shift
-                        if "pos_ref" in ps:
-                            ps["pos_ref"][mask, a] += shift
+                wrap_axis(ps["pos"], ref, a, self.lo[a], self.hi[a], self.length[a])
 
     def _hop_sends(self, dest, relay):
         """Sends (dest, source, index, 0) handing particles one slab down and up towards their owners,
@@ -276,9 +273,8 @@ class Decomposition:
             x = own_pos[:, a] if slab_pos is None else np.concatenate([own_pos[:, a], slab_pos[:, a]])
             for idx, _, _ in batches:
                 x = np.concatenate([x, x[idx]])  # an image keeps its source's coordinates off its own axis
-            for shift, near in ((self.length[a], x < self.lo[a] + self.support),
-                                (-self.length[a], x >= self.hi[a] - self.support)):
-                batches.append((np.flatnonzero(near), a, shift))
+            low, high = near_faces(x, self.lo[a] + self.support, self.hi[a] - self.support)
+            batches += [(low, a, self.length[a]), (high, a, -self.length[a])]
         return batches
 
     def _assemble(self, ps, names, slab, images):

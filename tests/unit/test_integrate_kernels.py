@@ -85,6 +85,15 @@ def test_gather_equals_numpy_take_for_every_field_shape():
         gather(own[:, 0].copy(), index[index < N], transposed=True)
 
 
+def test_is_identity():
+    from psph.particles import is_identity
+
+    order = np.arange(N)
+    assert is_identity(order) and is_identity(order[:0])
+    order[[5, 6]] = order[[6, 5]]
+    assert not is_identity(order)
+
+
 def test_gather_into_checks_its_output():
     from psph.particles import gather
 
