@@ -36,6 +36,17 @@ from psph.diagnostics import pair_counts
 from psph.simulation import Simulation
 
 
+def particle_count(text: str) -> int:
+    """A particle count as typed: 100000, 100_000 or 1e5."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a particle count (e.g. 100000 or 1e5)") from None
+    if not value.is_integer() or value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole, positive particle count (e.g. 100000 or 1e5)")
+    return int(value)
+
+
 def dp_for(case_name: str, target: int, overrides) -> float:
     """The spacing that gives about `target` particles (walls included) for the case."""
     dp = 0.05
@@ -234,7 +245,7 @@ def _fmt(value) -> str:
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--case", default="dam-break-3d")
-    p.add_argument("--particles", type=int, nargs="+", default=[100_000])
+    p.add_argument("--particles", type=particle_count, nargs="+", default=[100_000], help="e.g. 100000 or 1e6")
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     p.add_argument("--steps", type=int, default=5)
     p.add_argument("--repeat", type=int, default=3)

@@ -36,3 +36,14 @@ def test_ceiling_rounds_are_measured_beside_the_threads(tmp_path):
 def test_ceiling_reports_a_worker_that_dies_instead_of_waiting_forever(tmp_path):
     with pytest.raises(throughput.WorkerDied, match="ceiling worker 0 stopped"):
         throughput.Ceiling("dam-break-3d", 1.0, [], tmp_path)  # dp = 1 m: the case refuses it in the worker
+
+
+def test_particle_counts_read_as_typed():
+    import argparse
+
+    from benchmarks.throughput import particle_count
+
+    assert particle_count("100000") == particle_count("1e5") == particle_count("100_000") == 100_000
+    for bad in ("lots", "1.5", "0", "-1e5"):
+        with pytest.raises(argparse.ArgumentTypeError, match="particle count"):
+            particle_count(bad)
