@@ -91,7 +91,8 @@ class FluidRHS:
         self.kernel = fluid.rates_kernel(self.sw)
         self.mdbc = case.numerics.boundary == "mdbc" and bool(case.walls)
         self.no_slip = self.mdbc and case.numerics.no_slip
-        self.wall_kernel = mdbc_kernel(case.dim, self.sw.kernel, self.no_slip) if self.mdbc else None
+        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip,
+                                        case.numerics.no_slip_rule == "quadratic") if self.mdbc else None)
         self.times = PhaseTimes()
 
     @property

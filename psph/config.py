@@ -121,7 +121,11 @@ class Numerics:
     shifting_surface: float = _spec(0.0, minimum=0.0, doc="no shifting where div r is below this "
                                                          "(free surface; 0 = dim - 0.5)")
     boundary: str = _spec("dbc", choices=("dbc", "mdbc"), doc="wall boundary condition")
-    no_slip: bool = _spec(False, doc="mDBC: mirror the velocity for a no-slip wall")
+    no_slip: bool = _spec(False, doc="mDBC: no-slip walls (the viscous terms see a wall velocity, see no_slip_rule)")
+    no_slip_rule: str = _spec("mirror", choices=("mirror", "quadratic"),
+                              doc="mirror: v_b = 2 v_wall - v_g (DualSPHysics), exact for a linear profile; "
+                                  "quadratic: a quadratic fit at the ghost node continued through the wall "
+                                  "velocity, exact for a quadratic profile (psph.physics.walls)")
     density_band: tuple = _spec([0.8, 1.25], length=2, doc="stop if rho/rho0 leaves this band")
     dt_floor: float = _spec(1e-4, positive=True, doc="stop if dt falls below this fraction of the first dt")
     cell_split: int = _spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")

@@ -24,7 +24,7 @@ RTOL = 1e-11
 
 
 
-def wall_case(dim, kernel, wall, fluid_hi, domain_lo, domain_hi, periodic, dp, no_slip=False):
+def wall_case(dim, kernel, wall, fluid_hi, domain_lo, domain_hi, periodic, dp, no_slip=False, rule="mirror"):
     text = f"""
 [case]
 name = "walls"
@@ -46,13 +46,14 @@ kernel = "{kernel}"
 viscosity = "laminar"
 boundary = "mdbc"
 no_slip = {toml_value(no_slip)}
+no_slip_rule = "{rule}"
 [run]
 t_end = 1.0
 """
     return parse_case(load_toml(text))
 
 
-def open_box(dim, kernel, no_slip=False):
+def open_box(dim, kernel, no_slip=False, rule="mirror"):
     """Fluid [0, 1] x [0, 0.5] (2D) or [0, 0.6] x [0, 0.5] x [0, 0.6] (3D) in a tank open at the top
     (+y), the tank walls rising 0.25 / 0.5 above the fluid (more than 2h above its top row)."""
     if dim == 2:
@@ -62,10 +63,10 @@ def open_box(dim, kernel, no_slip=False):
     wall = f'type = "box"\nmin = {toml_value([0.0] * dim)}\nmax = {toml_value(tank_hi)}\nopen_sides = ["+y"]'
     pad = 6 * dp
     return wall_case(dim, kernel, wall, fluid_hi, [-pad] * dim, [x + pad for x in tank_hi], [False] * dim, dp,
-                     no_slip)
+                     no_slip, rule)
 
 
-def floor_slab(dim, kernel, no_slip=False, wall_velocity=()):
+def floor_slab(dim, kernel, no_slip=False, wall_velocity=(), rule="mirror"):
     """A periodic (x, and z in 3D) layer of fluid 0 <= y < 0.5 (2D) or 0.8 (3D) on a block wall below y = 0
     with normal +y: no corners, every ghost node inside the fluid."""
     if dim == 2:
@@ -83,7 +84,7 @@ def floor_slab(dim, kernel, no_slip=False, wall_velocity=()):
     domain_lo = [0.0, lo[1] - 2 * dp] + [0.0] * (dim - 2)
     domain_hi = [width, height + 2 * dp] + [width] * (dim - 2)
     periodic = [True, False] + [True] * (dim - 2)
-    return wall_case(dim, kernel, wall, fluid_hi, domain_lo, domain_hi, periodic, dp, no_slip)
+    return wall_case(dim, kernel, wall, fluid_hi, domain_lo, domain_hi, periodic, dp, no_slip, rule)
 
 
 def evaluate(case, ps):
@@ -307,3 +308,64 @@ def test_no_slip_in_open_tank(dim):
     expected = np.zeros((sel.sum(), dim))
     expected[:, 0] = -u
     np.testing.assert_allclose(ps["velv"][sel], expected, rtol=0, atol=RTOL * u)
+
+
+# The quadratic rule solves a 6x6 (2D) or 10x10 (3D) least-squares fit whose relative determinant on a
+# flat wall's first layer is 1e-2 of a full support's: round-off measured below 5e-15 relative.
+RTOL_QUAD = 1e-9
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("kernel", KERNELS)
+def test_quadratic_no_slip_continues_a_curved_profile(kernel, dim):
+    """u = S y - K y^2 over a floor at rest at y = 0 (the near-wall Poiseuille profile): the quadratic rule
+    gives each wall particle the profile continued, u(y_b), where the mirror's 2 v_w - v_g is exact only
+    for K = 0 (it gives -u(-y_b) = S y_b + K y_b^2 at best)."""
+    shear, curve = 2.0, 3.0
+    case = floor_slab(dim, kernel, no_slip=True, rule="quadratic")
+    ps = build_particles(case)
+    fluid = ps["kind"] == 0
+    y = ps["pos"][:, 1]
+    ps["vel"][fluid, 0] = shear * y[fluid] - curve * y[fluid] ** 2
+    ps["velv"] = ps["vel"].copy()
+    evaluate(case, ps)
+    wall = ps["kind"] == 1
+    y = ps["pos"][:, 1]  # evaluate sorts the particles
+    scale = shear * fluid_top(case)
+    np.testing.assert_allclose(ps["velv"][wall, 0], shear * y[wall] - curve * y[wall] ** 2, rtol=0,
+                               atol=RTOL_QUAD * scale)
+    np.testing.assert_allclose(ps["velv"][wall, 1:], 0.0, atol=RTOL_QUAD * scale)
+
+
+@pytest.mark.parametrize("fluid_u,wall_u", [(0.3, 0.0), (0.3, 0.1)])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_quadratic_no_slip_answers_an_unresolved_slip_with_three_times_the_mirror(dim, fluid_u, wall_u):
+    """Uniform U over a floor moving at U_w: the quadratic through U_w on the wall surface, U and zero slope
+    at the ghost node is U_w + (U - U_w)(2 s/d - s^2/d^2), which at the wall particle (s = -d) is 4 U_w - 3 U."""
+    wall_velocity = [wall_u] + [0.0] * (dim - 1)
+    case = floor_slab(dim, "wendland", no_slip=True, wall_velocity=wall_velocity if wall_u else (),
+                      rule="quadratic")
+    ps = build_particles(case)
+    ps["vel"][ps["kind"] == 0, 0] = fluid_u
+    ps["velv"] = ps["vel"].copy()
+    evaluate(case, ps)
+    wall = ps["kind"] == 1
+    np.testing.assert_allclose(ps["velv"][wall, 0], 4 * wall_u - 3 * fluid_u, rtol=0, atol=RTOL_QUAD * fluid_u)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_quadratic_no_slip_falls_back_to_the_mirror_where_the_fit_is_poor(dim):
+    """In the open tank, uniform U: ghost nodes on a face get 4 * 0 - 3 U; those in a corner of the fluid
+    (about an octant in reach) are below the fit's determinant bound and take the mirror's -U."""
+    u = 0.3
+    case = open_box(dim, "wendland", no_slip=True, rule="quadratic")
+    ps = build_particles(case)
+    ps["vel"][ps["kind"] == 0, 0] = u
+    ps["velv"] = ps["vel"].copy()
+    evaluate(case, ps)
+    inside, corner = ghosts_in_fluid(ps, case), ghosts_in_fluid_corner(ps, case)
+    got = ps["velv"][inside & ~corner, 0]
+    np.testing.assert_allclose(ps["velv"][inside & corner, 0], -u, rtol=0, atol=RTOL * u)
+    quadratic = np.isclose(got, -3 * u, rtol=0, atol=RTOL_QUAD * u)
+    assert np.all(quadratic | np.isclose(got, -u, rtol=0, atol=RTOL * u))
+    assert quadratic.mean() > 0.5  # the faces take the quadratic rule

@@ -21,11 +21,14 @@ def run_case(tmp_path, name, *extra):
     return summary["metrics"]
 
 
-def test_poiseuille_profile(tmp_path):
-    m = run_case(tmp_path, "poiseuille-2d")
-    # of the peak velocity, 40 particles across: the bar is 1 %; 0.32 % measured at h = 2.5 dp
-    assert m["velocity_linf_error_steady"] < 0.005
-    assert m["velocity_linf_error"] < 0.005
+# of the peak velocity, 40 particles across: the bar is 1 %, PySPH's figure 0.1 %. Measured: the case's
+# quadratic no-slip walls 0.0056 % (against the steady profile 0.0012 %); the mirror rule 0.32 %, with
+# the profile a uniform 0.24 % fast, the mirror's and the linear fit's error for a curved profile
+@pytest.mark.parametrize("rule,bound", [("quadratic", 2e-4), ("mirror", 5e-3)])
+def test_poiseuille_profile(tmp_path, rule, bound):
+    m = run_case(tmp_path, "poiseuille-2d", "--set", f'numerics.no_slip_rule="{rule}"')
+    assert m["velocity_linf_error_steady"] < bound
+    assert m["velocity_linf_error"] < bound
 
 
 def test_taylor_green_decay(tmp_path):
