@@ -9,7 +9,7 @@ and the wall particle takes rho_b = rho_g + grad rho_g . (x_b - x_g). Where A is
 (few fluid neighbours) a Shepard average is used; with no fluid in reach rho_b = rho0.
 For a no-slip wall the viscous terms see v_b = 2 v_wall - v_g, v_g interpolated the same way ("mirror",
 as DualSPHysics). That is exact for a velocity linear across the wall; for a curved profile both the
-mirror and the linear interpolation's one-sided error show: Poiseuille's profile ran a uniform 0.24 %
+mirror and the linear interpolation's one-sided error show: Poiseuille's profile ran a uniform 0.22 %
 fast at 40 particles across. The "quadratic" rule fits v = c + G (x - x_g) + quadratic terms at the ghost
 node (weighted least squares, weights V_j W_gj) and takes, per component along the wall normal n, the
 quadratic through the wall velocity on the wall surface (halfway between b and g, at distance d from
