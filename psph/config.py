@@ -123,7 +123,7 @@ class Numerics:
     boundary: str = _spec("dbc", choices=("dbc", "mdbc"), doc="wall boundary condition")
     no_slip: bool = _spec(False, doc="mDBC: no-slip walls (the viscous terms see a wall velocity, see no_slip_rule)")
     no_slip_rule: str = _spec("mirror", choices=("mirror", "quadratic"),
-                              doc="mirror: v_b = 2 v_wall - v_g (DualSPHysics), exact for a linear profile; "
+                              doc="with no_slip: mirror: v_b = 2 v_wall - v_g (DualSPHysics), exact for a linear profile; "
                                   "quadratic: a quadratic fit at the ghost node continued through the wall "
                                   "velocity, exact for a quadratic profile (psph.physics.walls)")
     density_band: tuple = _spec([0.8, 1.25], length=2, doc="stop if rho/rho0 leaves this band")

@@ -153,7 +153,8 @@ class Integrator:
 
     # ---- steps -------------------------------------------------------------------------------
     def step(self, ps: ParticleSet, t: float, step_index: int) -> float:
-        """Advance one step from t; returns dt. Leaves ps in the canonical order of an evaluation of the step."""
+        """Advance one step from t; returns dt. Leaves ps in the canonical order of the step's first evaluation
+        (symplectic with ghosts; else of its last), but for the particles migration moved in or out."""
         if self.kind == "symplectic":
             return self._symplectic(ps, t)
         return self._verlet(ps, t, step_index)

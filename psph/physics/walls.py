@@ -34,7 +34,8 @@ from psph.physics.fluid import BOUNDARY, FLUID, P_AD, P_H, P_RHO0
 
 DET_MIN = 1e-3  # relative determinant below which the corrected interpolation is not trusted
 # relative to a full support's; a flat wall's first layer of ghost nodes has 0.011-0.025 (2D and 3D, both
-# kernels, h = 1.7-2.5 dp), a ghost node with a sliver of fluid in reach far less
+# kernels, h = 1.7-2.5 dp), a ghost node in a corner of the fluid 6e-4 (2D: a quadrant, so a corner is near
+# the bound) and 1.5e-6 (3D: an octant)
 QUAD_DET_REL = 1e-3
 
 
@@ -117,10 +118,9 @@ def _solve_fit(matq, rhsq):
 
 
 @njit(cache=True, error_model="numpy")
-def _full_support_determinant(dim, kern, n_side):
-    """The quadratic fit's relative determinant over a full support, by a lattice quadrature (spacing
-    2h / n_side, h = 1): the scale QUAD_DET_REL refers to."""
-    n_q = 1 + dim + dim * (dim + 1) // 2
+def _full_support_determinant(dim, n_q, kern, n_side):
+    """The quadratic fit's (n_q terms) relative determinant over a full support, by a lattice quadrature
+    (spacing 2h / n_side, h = 1): the scale QUAD_DET_REL refers to."""
     matq = np.zeros((n_q, n_q))
     basis = np.empty(n_q)
     d = np.zeros(dim)
@@ -163,8 +163,8 @@ def _quadratic_wall_velocity(matq, rhsq, offset, b, V, h, det_min, velv_out):
 def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False):
     """The wall-state kernel; `quadratic`: the quadratic no-slip rule (module docstring), else the mirror."""
     quadratic = quadratic and no_slip
-    n_q = quadratic_terms(dim)
-    det_q_min = QUAD_DET_REL * _full_support_determinant(dim, kern, 24) if quadratic else 0.0
+    n_q = quadratic_terms(dim) if quadratic else 1
+    det_q_min = QUAD_DET_REL * _full_support_determinant(dim, n_q, kern, 24) if quadratic else 0.0
 
     @njit(parallel=True, cache=True, error_model="numpy")
     def wall_state(X, V, rho, mass, kind, active, offset, origin, cell, ncell, cell_start, prm,

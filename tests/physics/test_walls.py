@@ -356,16 +356,42 @@ def test_quadratic_no_slip_answers_an_unresolved_slip_with_three_times_the_mirro
 @pytest.mark.parametrize("dim", [2, 3])
 def test_quadratic_no_slip_falls_back_to_the_mirror_where_the_fit_is_poor(dim):
     """In the open tank, uniform U: ghost nodes on a face get 4 * 0 - 3 U; those in a corner of the fluid
-    (about an octant in reach) are below the fit's determinant bound and take the mirror's -U."""
+    (a quadrant in 2D, an octant in 3D in reach: 6e-4 and 1.5e-6 of a full support's determinant) are
+    below the fit's bound and take the mirror's -U."""
     u = 0.3
     case = open_box(dim, "wendland", no_slip=True, rule="quadratic")
     ps = build_particles(case)
     ps["vel"][ps["kind"] == 0, 0] = u
     ps["velv"] = ps["vel"].copy()
     evaluate(case, ps)
-    inside, corner = ghosts_in_fluid(ps, case), ghosts_in_fluid_corner(ps, case)
+    ghost, block, dp = ps["pos"] + ps["offset"], case.fluid.blocks[0], case.numerics.dp
+    near = [(np.abs(ghost[:, a] - block.min[a]) < dp) | (np.abs(ghost[:, a] - block.max[a]) < dp) for a in range(dim)]
+    inside, corner = ghosts_in_fluid(ps, case), np.sum(near, axis=0) >= dim
+    assert np.any(inside & corner)
     got = ps["velv"][inside & ~corner, 0]
     np.testing.assert_allclose(ps["velv"][inside & corner, 0], -u, rtol=0, atol=RTOL * u)
     quadratic = np.isclose(got, -3 * u, rtol=0, atol=RTOL_QUAD * u)
     assert np.all(quadratic | np.isclose(got, -u, rtol=0, atol=RTOL * u))
     assert quadratic.mean() > 0.5  # the faces take the quadratic rule
+
+
+def test_evaluation_without_reordering_gives_the_same_rates():
+    """evaluate(reorder=False) (the symplectic step's second evaluation) leaves the owned particles in their
+    order, shuffled here, yet sums in the same canonical merged order: the same rates, bit for bit."""
+    case = floor_slab(2, "wendland", no_slip=True, rule="quadratic")  # periodic in x: ghosts
+    ps = build_particles(case)
+    rng = np.random.default_rng(2)
+    fluid = ps["kind"] == 0
+    ps["vel"][fluid, 0] = rng.normal(0.0, 0.1, fluid.sum())
+    ps["velv"] = ps["vel"].copy()
+    shuffled = ps.copy()
+    shuffled.permute(rng.permutation(len(ps)))
+    order_before = shuffled["gid"].copy()
+    want = evaluate(case, ps)
+    rhs = FluidRHS(case, Decomposition(None, case.domain.min, case.domain.max, case.periodic, 2 * case.h))
+    got = rhs.evaluate(shuffled, reorder=False)
+    assert np.array_equal(shuffled["gid"], order_before)  # not sorted
+    a, b = np.argsort(ps["gid"]), np.argsort(shuffled["gid"])
+    for name in ("acc", "drho", "signal"):
+        assert np.array_equal(getattr(want, name)[a], getattr(got, name)[b]), name
+    assert np.array_equal(ps["velv"][a], shuffled["velv"][b]) and np.array_equal(ps["rho"][a], shuffled["rho"][b])

@@ -22,8 +22,8 @@ def run_case(tmp_path, name, *extra):
 
 
 # of the peak velocity, 40 particles across: the bar is 1 %, PySPH's figure 0.1 %. Measured: the case's
-# quadratic no-slip walls 0.0056 % (against the steady profile 0.0012 %); the mirror rule 0.32 %, with
-# the profile a uniform 0.22 % fast, the mirror's and the linear fit's error for a curved profile
+# quadratic no-slip walls 0.0056 % (against the steady profile 0.0012 %); the mirror rule 0.32 % (eta = 0.01
+# or 0.001 alike), the profile a uniform 0.22 % fast: the mirror's and the linear fit's error for a curve
 @pytest.mark.parametrize("rule,bound", [("quadratic", 2e-4), ("mirror", 5e-3)])
 def test_poiseuille_profile(tmp_path, rule, bound):
     m = run_case(tmp_path, "poiseuille-2d", "--set", f'numerics.no_slip_rule="{rule}"')
