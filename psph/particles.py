@@ -19,31 +19,18 @@ def _gather(own, ghost, index, out):
 
 
 @njit(parallel=True, cache=True)
-def _gather_rows(own, ghost, index, out):
-    """_gather for (n, d) fields, element by element: a row assignment per particle ran 2-3x slower."""
+def _gather_rows(own, ghost, index, out_t):
+    """_gather for (n, d) fields into out_t[:, i], element by element (a row assignment per particle ran 2-3x
+    slower). out_t is a (d, n) array (the layout the pair kernels read) or the transpose of an (n, d) one."""
     n_own, d = own.shape[0], own.shape[1]
     for i in prange(index.shape[0]):
         j = index[i]
         if j < n_own:
             for k in range(d):
-                out[i, k] = own[j, k]
+                out_t[k, i] = own[j, k]
         else:
             for k in range(d):
-                out[i, k] = ghost[j - n_own, k]
-
-
-@njit(parallel=True, cache=True)
-def _gather_transposed(own, ghost, index, out):
-    """_gather_rows writing out[:, i]: the (d, n) layout the pair kernels read, in the same pass."""
-    n_own, d = own.shape[0], own.shape[1]
-    for i in prange(index.shape[0]):
-        j = index[i]
-        if j < n_own:
-            for k in range(d):
-                out[k, i] = own[j, k]
-        else:
-            for k in range(d):
-                out[k, i] = ghost[j - n_own, k]
+                out_t[k, i] = ghost[j - n_own, k]
 
 
 def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, out: np.ndarray | None = None,
@@ -59,8 +46,11 @@ def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, 
         out = np.empty(shape, own.dtype)
     elif out.shape != shape or out.dtype != own.dtype:  # the kernel checks no bounds
         raise ValueError(f"gather into {out.dtype} {out.shape}: needs {own.dtype} {shape}")
-    kernel = _gather_transposed if transposed else (_gather if own.ndim == 1 else _gather_rows)
-    kernel(own, own[:0] if ghost is None else ghost, index, out)
+    ghost = own[:0] if ghost is None else ghost
+    if own.ndim == 1:
+        _gather(own, ghost, index, out)
+    else:
+        _gather_rows(own, ghost, index, out if transposed else out.T)
     return out
 
 
