@@ -97,8 +97,8 @@ class FluidRHS:
 
     @property
     def halo_fields(self) -> tuple:
-        return (HALO_FIELDS + (("offset",) if self.mdbc else ()) + (("tau",) if self.sw.sps else ())
-                + (("velv",) if self.no_slip else ()))
+        # not velv: the wall state computes it from the velocities, and refreshes the ghosts' copies after
+        return HALO_FIELDS + (("offset",) if self.mdbc else ()) + (("tau",) if self.sw.sps else ())
 
     def neighbourhood(self, ps: ParticleSet, names, reorder: bool = True
                       ) -> tuple[dict, np.ndarray, np.ndarray | None, np.ndarray]:
