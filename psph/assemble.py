@@ -37,7 +37,12 @@ def switches_for(case: Case) -> fluid.Switches:
     n = case.numerics
     return fluid.Switches(dim=case.dim, kernel=KERNELS[n.kernel], viscosity=VISCOSITY[n.viscosity],
                           sps=n.sps, diffusion=DIFFUSION[n.density_diffusion], shifting=n.shifting != "none",
-                          dbc_walls=n.boundary == "dbc")
+                          dbc_walls=n.boundary == "dbc", float32=n.precision == "float32")
+
+
+def neighbour_grid(case: Case) -> Grid:
+    """The cell grid of a run: the same on every rank, and the halos carry whole cells of it."""
+    return Grid.covering(case.domain.min, case.domain.max, 2 * case.h, case.numerics.cell_split)
 
 
 def params_for(case: Case) -> np.ndarray:
@@ -87,7 +92,7 @@ class FluidRHS:
         self.sw = switches_for(case)
         self.prm = params_for(case)
         self.dec = decomposition
-        self.grid = Grid.covering(case.domain.min, case.domain.max, 2 * case.h, case.numerics.cell_split)
+        self.grid = neighbour_grid(case)
         self.kernel = fluid.rates_kernel(self.sw)
         self.mdbc = case.numerics.boundary == "mdbc" and bool(case.walls)
         self.no_slip = self.mdbc and case.numerics.no_slip
@@ -149,13 +154,14 @@ class FluidRHS:
         t3 = time.perf_counter()
         if self.mdbc:
             self._wall_state(ps, arr, active, perm, cell_start)
-        X, V = arr["pos"], arr["vel"]
-        VV = arr["velv"] if self.no_slip else V
+        sw = self.sw
+        X, V, rho, mass = (_as_float(arr[k], sw.float_type) for k in ("pos", "vel", "rho", "mass"))
+        VV = _as_float(arr["velv"], sw.float_type) if self.no_slip else V
+        tau = _as_float(arr["tau"], sw.float_type) if sw.sps else _DUMMY2
         n = X.shape[1]
-        p, c = np.empty(n), np.empty(n)
+        p, c = np.empty(n, sw.float_type), np.empty(n, sw.float_type)
         nm = case.numerics
         pressure_and_sound_speed(arr["rho"], case.fluid.rho0, nm.sound_speed, nm.gamma, nm.background_pressure, p, c)
-        sw = self.sw
         # outputs in the owned particles' order: the kernel writes row dest[i] for sorted particle i
         dest = np.arange(n_own) if perm is None else perm
         acc = np.zeros((n_own, case.dim))
@@ -165,8 +171,7 @@ class FluidRHS:
         gradc = np.zeros((n_own, case.dim)) if sw.shifting else _DUMMY2
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
         with numba.parallel_chunksize(work_item_chunks(n, numba.get_num_threads())):
-            self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
-                        arr["tau"] if sw.sps else _DUMMY2,
+            self.kernel(X, V, VV, rho, mass, p, c, arr["kind"], active, dest, tau, arr["pos"],
                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,
@@ -199,6 +204,13 @@ class FluidRHS:
 
 _DUMMY1 = np.zeros(1)
 _DUMMY2 = np.zeros((1, 1))
+
+
+def _as_float(a: np.ndarray, float_type) -> np.ndarray:
+    """`a` in the pair kernel's float type: itself in float64, a rounded copy in float32 (the state and the
+    wall kernel stay float64)."""
+    return a if a.dtype == float_type else a.astype(float_type)
+
 
 # A boundary particle's step time relative to a fluid particle's: it scans the same candidates but sums
 # only the continuity term from its fluid neighbours, 0.21-0.22 of a fluid particle's kernel time on the 3D

@@ -129,6 +129,9 @@ class Numerics:
     density_band: tuple = _spec([0.8, 1.25], length=2, doc="stop if rho/rho0 leaves this band")
     dt_floor: float = _spec(1e-4, positive=True, doc="stop if dt falls below this fraction of the first dt")
     cell_split: int = _spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")
+    precision: str = _spec("float64", choices=("float64", "float32"),
+                           doc="arithmetic of the pair kernel: float32 computes each pair's terms in single "
+                               "precision (the sums over neighbours, the state and the integration stay float64)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from psph import __version__
-from psph.assemble import FluidRHS, pair_cost_weights
+from psph.assemble import FluidRHS, neighbour_grid, pair_cost_weights
 from psph.cases.build import build_particles, wall_layers
 from psph.config import Case
 from psph.decomposition import Decomposition
@@ -371,9 +371,9 @@ def make_decomposition(case: Case, comm) -> Decomposition:
     reach = 2 * h * 1.1
     if case.numerics.boundary == "mdbc" and case.walls:
         reach += 2 * (max(wall_layers(case, w) for w in case.walls) + 1) * case.numerics.dp
-    cell = 2 * h / case.numerics.cell_split
+    grid = neighbour_grid(case)
     return Decomposition(comm, case.domain.min, case.domain.max, case.periodic, reach,
-                         axis=case.domain.slab_axis, cell=cell)
+                         axis=case.domain.slab_axis, cell=grid.cell, origin=grid.origin)
 
 
 def _threads() -> int:

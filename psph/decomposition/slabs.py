@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from psph.decomposition.faces import near_faces, wrap_axis
+from psph.decomposition.faces import face_cell, near_faces, wrap_axis
 from psph.errors import SimulationDiverged
 from psph.particles import ParticleSet, gather as gather_rows
 
@@ -43,7 +43,8 @@ class DecompositionError(Exception):
 
 
 class Decomposition:
-    def __init__(self, comm, lo, hi, periodic, support: float, axis: int = -1, cell: float | None = None):
+    def __init__(self, comm, lo, hi, periodic, support: float, axis: int = -1, cell: float | None = None,
+                 origin=None):
         self.comm = comm
         self.rank = 0 if comm is None else comm.Get_rank()
         self.size = 1 if comm is None else comm.Get_size()
@@ -54,6 +55,8 @@ class Decomposition:
         self.support = float(support)
         self.axis = int(np.argmax(self.length)) if axis < 0 else int(axis)
         self.cell = float(cell or support)  # slab bounds sit on multiples of this (the neighbour grid)
+        # the neighbour grid's lower corner: halos and images carry whole cells of that grid
+        self.origin = self.lo.copy() if origin is None else np.asarray(origin, float)
         self.bounds = np.array([-np.inf, np.inf]) if self.size == 1 else None
         self._plan = None
         self._recut = False  # bounds moved since the last migration: owners may be several slabs away
@@ -96,7 +99,7 @@ class Decomposition:
         """The balanced cuts (grid edge indices from lo) pushed apart to a support at least, so a crowd of
         particles cannot make a slab too thin for its halo, mid-run included; refused only if the domain is short."""
         a = self.axis
-        m = int(np.ceil(self.support / self.cell - 1e-9))  # cells per support (a rounding's worth thinner is fine)
+        m = int(np.floor(self.support / self.cell)) + 1  # cells per support, and the cell a halo's edge cuts
         top = int(np.floor((self.length[a] - self.support) / self.cell))  # highest cut with a support above it
         room = max(top // m + 1, 1)
         if self.size > room:
@@ -191,7 +194,8 @@ class Decomposition:
     @timed
     def halo(self, ps: ParticleSet, names) -> dict[str, np.ndarray] | None:
         """Ghost copies of `names` for every particle within a support of this rank's slab faces
-        (from the neighbour ranks) or of a periodic face (wrapped images)."""
+        (from the neighbour ranks) or of a periodic face (wrapped images), in whole cells of the neighbour
+        grid: every cell a particle's support reaches holds the same particles on any number of ranks."""
         if not self.has_ghosts:
             self._plan = None
             return None
@@ -231,10 +235,26 @@ class Decomposition:
         return out
 
     def _slab_sends(self, pos):
-        """Per direction: (dest, source, index, shift) of the particles within a support of the slab face."""
+        """Per direction: (dest, source, index, shift) of the particles in the cells within a support of the
+        slab face (cells in the receiver's frame, which `shift` moves them into across a periodic face)."""
         x, (lo, hi) = pos[:, self.axis], self.slab
-        return [(dest, source, np.flatnonzero(x < lo + self.support if direction < 0 else x >= hi - self.support),
-                 shift) for direction, dest, source, shift in self._neighbours()]
+        sends = []
+        for direction, dest, source, shift in self._neighbours():
+            if direction < 0:
+                idx = self._near(x, self.axis, lo, shift, None, 0.0)[0]
+            else:
+                idx = self._near(x, self.axis, None, 0.0, hi, shift)[1]
+            sends.append((dest, source, idx, shift))
+        return sends
+
+    def _near(self, x, a, lo, low_shift, hi, high_shift):
+        """near_faces along axis a: the particles in the cells within a support above face `lo` and below
+        face `hi` (None: no face), in the frames their shifts move them into."""
+        o, c, reach = self.origin[a], self.cell, self.support
+        none = 2 ** 62  # a cell index no particle has (also for an infinite face: the domain's outer slabs)
+        low_last = face_cell(lo, reach, low_shift, o, c) if lo is not None and np.isfinite(lo) else -none
+        high_first = face_cell(hi, -reach, high_shift, o, c) if hi is not None and np.isfinite(hi) else none
+        return near_faces(x, o, c, low_shift, low_last, high_shift, high_first)
 
     def _exchange(self, ps, names, sends, counts=None, keep=None):
         """Send the rows `index` of fields `names` to each send's dest and receive its source's, one buffer
@@ -273,7 +293,7 @@ class Decomposition:
             x = own_pos[:, a] if slab_pos is None else np.concatenate([own_pos[:, a], slab_pos[:, a]])
             for idx, _, _ in batches:
                 x = np.concatenate([x, x[idx]])  # an image keeps its source's coordinates off its own axis
-            low, high = near_faces(x, self.lo[a] + self.support, self.hi[a] - self.support)
+            low, high = self._near(x, a, self.lo[a], self.length[a], self.hi[a], -self.length[a])
             batches += [(low, a, self.length[a]), (high, a, -self.length[a])]
         return batches
 

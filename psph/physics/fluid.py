@@ -27,7 +27,7 @@ from numba import carray, njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from psph.kernels import kernel_f
+from psph.kernels import kernel_functions
 from psph.neighbours import MAX_ROWS, neighbour_rows
 
 # switches
@@ -51,8 +51,8 @@ LANES = np.uint64(N_LANES)  # unsigned: array indices without negative-index wra
 U = np.uint64
 # rows of the per-lane buffer
 (Q_AX, Q_AY, Q_AZ, Q_DR, Q_MU, Q_GXX, Q_GXY, Q_GXZ, Q_GYX, Q_GYY, Q_GYZ, Q_GZX, Q_GZY, Q_GZZ,
- Q_CGX, Q_CGY, Q_CGZ, Q_DV) = range(18)
-N_Q = 18
+ Q_CGX, Q_CGY, Q_CGZ, Q_DV, Q_ID) = range(19)
+N_Q = 19
 
 
 @dataclass(frozen=True)
@@ -65,6 +65,11 @@ class Switches:
     diffusion: int
     shifting: bool
     dbc_walls: bool = True  # wall densities from continuity (DBC); False under mDBC, which sets them itself
+    float32: bool = False  # each pair's terms in float32; the sums over neighbours stay float64
+
+    @property
+    def float_type(self):
+        return np.float32 if self.float32 else np.float64
 
     @property
     def n_tau(self) -> int:
@@ -73,26 +78,29 @@ class Switches:
 
 @njit(inline="always", cache=True, error_model="numpy")
 def pair_offset(X, j, x0, y0, z0, three):
-    """x_i - x_j and its squared length, with X a (dim, n) array of positions."""
+    """x_i - x_j and its squared length, with X a (dim, n) array of positions; in 2D z0 is a zero of the
+    kernel's float type (a float64 literal would promote a float32 kernel's arithmetic)."""
     dx = x0 - X[0, j]
     dy = y0 - X[1, j]
-    dz = z0 - X[2, j] if three else 0.0
+    dz = z0 - X[2, j] if three else z0
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
 
 @intrinsic
-def _stack_doubles(typingctx):
-    """N_Q * N_LANES float64 on the stack: unlike a heap array, the optimiser knows it aliases no input,
-    needs no run-time overlap checks in the lane loop, and keeps it in vector registers."""
+def _stack_lanes(typingctx, zero):
+    """N_Q * N_LANES floats of zero's type on the stack: unlike a heap array, the optimiser knows it aliases
+    no input, needs no run-time overlap checks in the lane loop, and keeps it in vector registers."""
     def codegen(context, builder, sig, args):
-        buf = cgutils.alloca_once(builder, llir.ArrayType(llir.DoubleType(), N_Q * N_LANES))
-        return builder.bitcast(buf, llir.DoubleType().as_pointer())
-    return types.CPointer(types.float64)(), codegen
+        value = context.get_value_type(zero)
+        buf = cgutils.alloca_once(builder, llir.ArrayType(value, N_Q * N_LANES))
+        return builder.bitcast(buf, value.as_pointer())
+    return types.CPointer(zero)(zero), codegen
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def lane_buffer():
-    return carray(_stack_doubles(), (N_Q, N_LANES))
+def lane_buffer(zero):
+    """The (N_Q, N_LANES) lane buffer, of the float type of `zero`."""
+    return carray(_stack_lanes(zero), (N_Q, N_LANES))
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -102,22 +110,62 @@ def lane_start(b0, n):
     return b0 if b0 + LANES <= n else n - LANES
 
 
-def _pad_to_lanes(kernel):
-    """Calls `kernel`, first padding a set of fewer than N_LANES particles with inactive copies (no row
-    reaches them), so every lane reads inside the arrays."""
-    def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, *rest):
+@njit(inline="always", cache=True, error_model="numpy")
+def lane_window(b0, hi, j0, float_type):
+    """(first, last): the lanes l of the block at j0 with b0 <= j0 + l < hi, as floats. The masks compare
+    lane numbers as floats: integer masks and counts would be int64 vectors in numba, and those cap a
+    float32 loop at 4 lanes per 256-bit register."""
+    return float_type(b0 - j0), float_type(min(hi - j0, LANES))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def fold_lane(dst, m, src, l, three, sps, shift):
+    """dst[q, m] += src[q, l] for every row q of the lane buffer that a scene sums."""
+    dst[Q_AX, m] += src[Q_AX, l]
+    dst[Q_AY, m] += src[Q_AY, l]
+    if three:
+        dst[Q_AZ, m] += src[Q_AZ, l]
+    dst[Q_DR, m] += src[Q_DR, l]
+    if sps:
+        dst[Q_GXX, m] += src[Q_GXX, l]
+        dst[Q_GXY, m] += src[Q_GXY, l]
+        dst[Q_GYX, m] += src[Q_GYX, l]
+        dst[Q_GYY, m] += src[Q_GYY, l]
+        if three:
+            dst[Q_GXZ, m] += src[Q_GXZ, l]
+            dst[Q_GYZ, m] += src[Q_GYZ, l]
+            dst[Q_GZX, m] += src[Q_GZX, l]
+            dst[Q_GZY, m] += src[Q_GZY, l]
+            dst[Q_GZZ, m] += src[Q_GZZ, l]
+    if shift:
+        dst[Q_CGX, m] += src[Q_CGX, l]
+        dst[Q_CGY, m] += src[Q_CGY, l]
+        dst[Q_CGZ, m] += src[Q_CGZ, l]
+        dst[Q_DV, m] += src[Q_DV, l]
+
+
+def _pad_to_lanes(kernel, always: bool):
+    """Calls `kernel`, first padding the particles with inactive copies (no row reaches them), so every lane
+    reads inside the arrays: N_LANES of them if `always` (every block of lanes then starts at its row's
+    candidate b0), else only a set of fewer than N_LANES up to that many."""
+    def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, *rest):
         n = X.shape[1]
-        if 0 < n < N_LANES:
+        extra = N_LANES if always else (N_LANES - n if 0 < n < N_LANES else 0)
+        if extra:
             def pad(a, axis=0):
                 width = [(0, 0)] * a.ndim
-                width[axis] = (0, N_LANES - n)
+                width[axis] = (0, extra)
                 return np.pad(a, width, mode="edge")
-            X, V, VV = pad(X, 1), pad(V, 1), pad(VV, 1)
+            VV = None if VV is V else pad(VV, 1)  # the same array without no-slip walls: padded once
+            XR = None if XR is X else pad(XR, 1)
+            X, V = pad(X, 1), pad(V, 1)
+            VV = V if VV is None else VV
+            XR = X if XR is None else XR
             rho, mass, p, c, kind, dest = map(pad, (rho, mass, p, c, kind, dest))
-            active = np.concatenate([active, np.zeros(N_LANES - n, np.bool_)])
-            if tau.shape[0] == n:
-                tau = pad(tau)
-        kernel(X, V, VV, rho, mass, p, c, kind, active, dest, tau, *rest)
+            active = np.concatenate([active, np.zeros(extra, np.bool_)])
+            if tau.shape[-1] == n:  # (n_tau, n) with SPS
+                tau = pad(tau, 1)
+        kernel(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, *rest)
     rates.kernel = kernel
     return rates
 
@@ -127,46 +175,60 @@ def rates_kernel(sw: Switches):
     dim, kern, visc, sps, diff, shift = sw.dim, sw.kernel, sw.viscosity, sw.sps, sw.diffusion, sw.shifting
     dbc = sw.dbc_walls
     three = dim == 3
+    F = sw.float_type  # every constant of a pair term takes the kernel's float type
+    # float32 sums each lane's candidates in that lane (vectorised) and then the lanes in order; float64
+    # sums the candidates one by one, which is faster there: its 8 lanes of partial sums take 2 registers each
+    per_lane = sw.float32
+    kernel_f = kernel_functions(F)[1]
 
     @njit(parallel=True, cache=True, error_model="numpy")
-    def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, origin, cell, ncell, cell_start, prm,
+    def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, origin, cell, ncell, cell_start, prm,
               acc, drho, signal, tau_new, gradc, divr):
         """X, V, VV: positions, velocities, viscous velocities as (dim, n) arrays (structure of arrays);
         tau the SPS stress over rho^2 as (n_tau, n), so that lanes load neighbours' components contiguously.
+        XR: the float64 positions (X itself in a float64 kernel), from which particle i finds its rows of
+        cells as the sort and the halo placed them: a rounded position could reach a cell the halo holds
+        only part of, and shift the lanes a candidate takes.
         Results for sorted particle i go to row dest[i] of the outputs (the owned particles' order);
         signal = c_i + max_j |mu_ij|, the speed that limits the time step."""
         n = X.shape[1]
         n_u = U(n)
-        h = prm[P_H]
-        inv_h = 1.0 / h
-        a_d = prm[P_AD]
-        support = 2.0 * h
+        zero, half, one, two = F(0.0), F(0.5), F(1.0), F(2.0)
+        h = F(prm[P_H])
+        inv_h = one / h
+        a_d = F(prm[P_AD])
+        support = two * h
         s2 = support * support
-        eta2 = prm[P_ETA2]
-        nu4 = 4.0 * prm[P_NU]
-        alpha = prm[P_ALPHA]
-        dhc = prm[P_DELTA] * h * prm[P_C0]
-        rho0 = prm[P_RHO0]
-        inv_gamma = 1.0 / prm[P_GAMMA]
-        b_inv = 1.0 / prm[P_B]
-        hyd2 = 0.5 * (inv_gamma - 1.0)
-        gx, gy, gz = prm[P_GX], prm[P_GY], prm[P_GZ]
+        eta2 = F(prm[P_ETA2])
+        nu4 = F(4.0) * F(prm[P_NU])
+        alpha = F(prm[P_ALPHA])
+        dhc = F(prm[P_DELTA]) * h * F(prm[P_C0])
+        rho0 = F(prm[P_RHO0])
+        inv_gamma = one / F(prm[P_GAMMA])
+        b_inv = one / F(prm[P_B])
+        hyd2 = half * (inv_gamma - one)
+        gx, gy, gz = F(prm[P_GX]), F(prm[P_GY]), F(prm[P_GZ])
+        support_rows = 2.0 * prm[P_H]  # the float64 reach of the cell rows the sort used
         n_chunks = (n + CHUNK - 1) // CHUNK
         for chunk in prange(n_chunks):
             rows = np.empty((MAX_ROWS, 2), np.int64)
             xi = np.empty(dim)
-            lane = lane_buffer()
+            lane = lane_buffer(zero)
+            tot = lane_buffer(0.0)  # column 0: particle i's float64 sums, by lane-buffer row
+            part = lane_buffer(zero)  # per_lane: each lane's partial sums
+            for l in range(LANES):
+                lane[Q_ID, l] = F(l)  # lane numbers as floats: the lane masks compare floats (see lane_window)
             for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
                 if not active[i] or (not dbc and kind[i] != FLUID):
                     continue
                 o = dest[i]
                 for a in range(dim):
-                    xi[a] = X[a, i]
-                n_rows = neighbour_rows(xi, origin, cell, ncell, support, cell_start, rows)
-                x0, y0 = xi[0], xi[1]
-                z0 = xi[2] if three else 0.0
+                    xi[a] = XR[a, i]
+                n_rows = neighbour_rows(xi, origin, cell, ncell, support_rows, cell_start, rows)
+                x0, y0 = X[0, i], X[1, i]
+                z0 = X[2, i] if three else zero
                 u0, v0 = V[0, i], V[1, i]
-                w0 = V[2, i] if three else 0.0
+                w0 = V[2, i] if three else zero
                 rho_i = rho[i]
                 if kind[i] != FLUID:
                     # DBC wall particle: its density follows the fluid that compresses it
@@ -175,19 +237,21 @@ def rates_kernel(sw: Switches):
                         lo, hi = U(rows[k, 0]), U(rows[k, 1])
                         for b0 in range(lo, hi, LANES):
                             j0 = lane_start(b0, n_u)
-                            n_keep = 0
+                            first, last = lane_window(b0, hi, j0, F)
+                            any_keep = False
                             for l in range(LANES):
                                 j = j0 + l
                                 dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
-                                keep = (j >= b0) & (j < hi) & (r2 < s2) & (kind[j] == FLUID)
-                                n_keep += 1 if keep else 0
+                                in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
+                                keep = in_row & (r2 < s2) & (kind[j] == FLUID)
+                                any_keep |= keep
                                 f = kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h)
                                 dvx = u0 - V[0, j]
                                 dvy = v0 - V[1, j]
-                                dvz = w0 - V[2, j] if three else 0.0
+                                dvz = w0 - V[2, j] if three else zero
                                 cdr = mass[j] * f * (dvx * dx + dvy * dy + dvz * dz)
-                                lane[Q_DR, l] = cdr if keep else 0.0
-                            if n_keep == 0:
+                                lane[Q_DR, l] = cdr if keep else zero
+                            if not any_keep:
                                 continue
                             for l in range(LANES):
                                 dr += lane[Q_DR, l]
@@ -196,47 +260,37 @@ def rates_kernel(sw: Switches):
                     signal[o] = 0.0
                     continue
                 uv0, vv0 = VV[0, i], VV[1, i]
-                wv0 = VV[2, i] if three else 0.0
+                wv0 = VV[2, i] if three else zero
                 p_i = p[i]
                 c_i = c[i]
-                ax = 0.0
-                ay = 0.0
-                az = 0.0
-                dr = 0.0
                 mu_max = 0.0
                 # SPS: tau_i (stored as tau / rho^2) and the velocity gradient for the next tau
-                t0 = tau[0, i] if sps else 0.0
-                t1 = tau[1, i] if sps else 0.0
-                t2 = tau[2, i] if sps else 0.0
-                t3 = tau[3, i] if sps and three else 0.0
-                t4 = tau[4, i] if sps and three else 0.0
-                t5 = tau[5, i] if sps and three else 0.0
-                gxx = 0.0
-                gxy = 0.0
-                gxz = 0.0
-                gyx = 0.0
-                gyy = 0.0
-                gyz = 0.0
-                gzx = 0.0
-                gzy = 0.0
-                gzz = 0.0
-                cgx = 0.0
-                cgy = 0.0
-                cgz = 0.0
-                dv = 0.0
+                t0 = tau[0, i] if sps else zero
+                t1 = tau[1, i] if sps else zero
+                t2 = tau[2, i] if sps else zero
+                t3 = tau[3, i] if sps and three else zero
+                t4 = tau[4, i] if sps and three else zero
+                t5 = tau[5, i] if sps and three else zero
+                for q in range(N_Q):
+                    tot[q, 0] = 0.0
                 for l in range(LANES):
-                    lane[Q_MU, l] = 0.0
+                    lane[Q_MU, l] = zero
+                    if per_lane:
+                        for q in range(N_Q):
+                            part[q, l] = zero
                 for k in range(n_rows):
                     lo, hi = U(rows[k, 0]), U(rows[k, 1])
                     for b0 in range(lo, hi, LANES):
-                        j0 = lane_start(b0, n_u)
-                        n_keep = 0
+                        j0 = b0 if per_lane else lane_start(b0, n_u)  # per_lane: the arrays are padded
+                        first, last = lane_window(b0, hi, j0, F)
+                        any_keep = False
                         # every lane computes; a lane outside [b0, hi), outside the support or on i itself
                         # contributes an exact 0.0 to the serial sums below
                         for l in range(LANES):
                             j = j0 + l
                             dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
-                            keep = (j >= b0) & (j < hi) & (r2 < s2) & (r2 != 0.0)
+                            in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
+                            keep = in_row & (r2 < s2) & (r2 != zero)
                             f = kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h)
                             fx = f * dx
                             fy = f * dy
@@ -245,10 +299,10 @@ def rates_kernel(sw: Switches):
                             rho_j = rho[j]
                             dvx = u0 - V[0, j]
                             dvy = v0 - V[1, j]
-                            dvz = w0 - V[2, j] if three else 0.0
+                            dvz = w0 - V[2, j] if three else zero
                             vdx = dvx * dx + dvy * dy + dvz * dz
                             cdr = m_j * f * vdx
-                            inv_r2e = 1.0 / (r2 + eta2)
+                            inv_r2e = one / (r2 + eta2)
                             mu = h * vdx * inv_r2e
                             fluid_j = kind[j] == FLUID
                             if diff != DIFF_NONE:
@@ -257,13 +311,13 @@ def rates_kernel(sw: Switches):
                                     # rho^H_ji = rho0 ((1 + s)^(1/gamma) - 1), s = rho0 g . x_ji / B, to second
                                     # order in s (|s| ~ 1e-3 for c0 >= 10 sqrt(g H): the cubic term is below 1e-9 rho0)
                                     hs = -(gx * dx + gy * dy + gz * dz) * rho0 * b_inv
-                                    drho_ji -= rho0 * inv_gamma * hs * (1.0 + hyd2 * hs)
-                                ddr = dhc * (m_j / rho_j) * 2.0 * drho_ji * f * r2 * inv_r2e
-                                cdr -= ddr if fluid_j else 0.0
+                                    drho_ji -= rho0 * inv_gamma * hs * (one + hyd2 * hs)
+                                ddr = dhc * (m_j / rho_j) * two * drho_ji * f * r2 * inv_r2e
+                                cdr -= ddr if fluid_j else zero
                             s = -m_j * (p_i + p[j]) / (rho_i * rho_j)
                             if visc == VISC_ARTIFICIAL:
-                                pi = m_j * alpha * 0.5 * (c_i + c[j]) * mu / (0.5 * (rho_i + rho_j))
-                                s += pi if vdx < 0.0 else 0.0
+                                pi = m_j * alpha * half * (c_i + c[j]) * mu / (half * (rho_i + rho_j))
+                                s += pi if vdx < zero else zero
                             cax = s * fx
                             cay = s * fy
                             caz = s * fz
@@ -291,74 +345,62 @@ def rates_kernel(sw: Switches):
                                     syy = t2 + tau[2, j]
                                     tx = m_j * (sxx * fx + sxy * fy)
                                     ty = m_j * (sxy * fx + syy * fy)
-                                    tz = 0.0
-                                cax += tx if fluid_j else 0.0
-                                cay += ty if fluid_j else 0.0
-                                caz += tz if fluid_j else 0.0
+                                    tz = zero
+                                cax += tx if fluid_j else zero
+                                cay += ty if fluid_j else zero
+                                caz += tz if fluid_j else zero
                                 vol = -m_j / rho_j  # (v_j - v_i) = -dv
-                                lane[Q_GXX, l] = vol * dvx * fx if keep_sps else 0.0
-                                lane[Q_GXY, l] = vol * dvx * fy if keep_sps else 0.0
-                                lane[Q_GYX, l] = vol * dvy * fx if keep_sps else 0.0
-                                lane[Q_GYY, l] = vol * dvy * fy if keep_sps else 0.0
+                                lane[Q_GXX, l] = vol * dvx * fx if keep_sps else zero
+                                lane[Q_GXY, l] = vol * dvx * fy if keep_sps else zero
+                                lane[Q_GYX, l] = vol * dvy * fx if keep_sps else zero
+                                lane[Q_GYY, l] = vol * dvy * fy if keep_sps else zero
                                 if three:
-                                    lane[Q_GXZ, l] = vol * dvx * fz if keep_sps else 0.0
-                                    lane[Q_GYZ, l] = vol * dvy * fz if keep_sps else 0.0
-                                    lane[Q_GZX, l] = vol * dvz * fx if keep_sps else 0.0
-                                    lane[Q_GZY, l] = vol * dvz * fy if keep_sps else 0.0
-                                    lane[Q_GZZ, l] = vol * dvz * fz if keep_sps else 0.0
+                                    lane[Q_GXZ, l] = vol * dvx * fz if keep_sps else zero
+                                    lane[Q_GYZ, l] = vol * dvy * fz if keep_sps else zero
+                                    lane[Q_GZX, l] = vol * dvz * fx if keep_sps else zero
+                                    lane[Q_GZY, l] = vol * dvz * fy if keep_sps else zero
+                                    lane[Q_GZZ, l] = vol * dvz * fz if keep_sps else zero
                             if shift:
                                 vol = m_j / rho_j
-                                lane[Q_CGX, l] = vol * fx if keep else 0.0
-                                lane[Q_CGY, l] = vol * fy if keep else 0.0
-                                lane[Q_CGZ, l] = vol * fz if keep else 0.0
-                                lane[Q_DV, l] = vol * f * r2 if keep else 0.0
-                            lane[Q_AX, l] = cax if keep else 0.0
-                            lane[Q_AY, l] = cay if keep else 0.0
+                                lane[Q_CGX, l] = vol * fx if keep else zero
+                                lane[Q_CGY, l] = vol * fy if keep else zero
+                                lane[Q_CGZ, l] = vol * fz if keep else zero
+                                lane[Q_DV, l] = -(vol * f * r2) if keep else zero  # div r: minus the sum
+                            lane[Q_AX, l] = cax if keep else zero
+                            lane[Q_AY, l] = cay if keep else zero
                             if three:
-                                lane[Q_AZ, l] = caz if keep else 0.0
-                            lane[Q_DR, l] = cdr if keep else 0.0
+                                lane[Q_AZ, l] = caz if keep else zero
+                            lane[Q_DR, l] = cdr if keep else zero
                             # the max is exact in any order: kept per lane, reduced once per particle
-                            lane[Q_MU, l] = max(lane[Q_MU, l], abs(mu) if keep else 0.0)
-                            n_keep += 1 if keep else 0
-                        if n_keep == 0:
-                            continue  # adding only zeros is a no-op
-                        # serial, in candidate order: the sums do not depend on which lane a candidate took
-                        for l in range(LANES):
-                            ax += lane[Q_AX, l]
-                            ay += lane[Q_AY, l]
-                            if three:
-                                az += lane[Q_AZ, l]
-                            dr += lane[Q_DR, l]
-                            if sps:
-                                gxx += lane[Q_GXX, l]
-                                gxy += lane[Q_GXY, l]
-                                gyx += lane[Q_GYX, l]
-                                gyy += lane[Q_GYY, l]
-                                if three:
-                                    gxz += lane[Q_GXZ, l]
-                                    gyz += lane[Q_GYZ, l]
-                                    gzx += lane[Q_GZX, l]
-                                    gzy += lane[Q_GZY, l]
-                                    gzz += lane[Q_GZZ, l]
-                            if shift:
-                                cgx += lane[Q_CGX, l]
-                                cgy += lane[Q_CGY, l]
-                                cgz += lane[Q_CGZ, l]
-                                dv -= lane[Q_DV, l]
+                            lane[Q_MU, l] = max(lane[Q_MU, l], abs(mu) if keep else zero)
+                            any_keep |= keep
+                            if per_lane:  # in this loop, to be vectorised with it
+                                fold_lane(part, l, lane, l, three, sps, shift)
+                        if not per_lane and any_keep:  # (adding only zeros is a no-op)
+                            # serial, in candidate order: the sums do not depend on which lane a candidate took
+                            for l in range(LANES):
+                                fold_lane(tot, U(0), lane, l, three, sps, shift)
+                if per_lane:
+                    for l in range(LANES):
+                        fold_lane(tot, U(0), part, l, three, sps, shift)
                 for l in range(LANES):
                     mu_max = max(mu_max, lane[Q_MU, l])
+                ax, ay, az, dr = tot[Q_AX, 0], tot[Q_AY, 0], tot[Q_AZ, 0], tot[Q_DR, 0]
+                gxx, gxy, gxz = tot[Q_GXX, 0], tot[Q_GXY, 0], tot[Q_GXZ, 0]
+                gyx, gyy, gyz = tot[Q_GYX, 0], tot[Q_GYY, 0], tot[Q_GYZ, 0]
+                gzx, gzy, gzz = tot[Q_GZX, 0], tot[Q_GZY, 0], tot[Q_GZZ, 0]
                 drho[o] = dr
                 signal[o] = c_i + mu_max
-                acc[o, 0] = ax + gx
-                acc[o, 1] = ay + gy
+                acc[o, 0] = ax + prm[P_GX]
+                acc[o, 1] = ay + prm[P_GY]
                 if three:
-                    acc[o, 2] = az + gz
+                    acc[o, 2] = az + prm[P_GZ]
                 if shift:
-                    gradc[o, 0] = cgx
-                    gradc[o, 1] = cgy
+                    gradc[o, 0] = tot[Q_CGX, 0]
+                    gradc[o, 1] = tot[Q_CGY, 0]
                     if three:
-                        gradc[o, 2] = cgz
-                    divr[o] = dv
+                        gradc[o, 2] = tot[Q_CGZ, 0]
+                    divr[o] = tot[Q_DV, 0]
                 if sps:
                     # S = (G + G^T) / 2, nu_t = (Cs dp)^2 |S|, |S| = sqrt(2 S:S)
                     sxy = 0.5 * (gxy + gyx)
@@ -381,4 +423,4 @@ def rates_kernel(sw: Switches):
                         tau_new[o, 1] = inv_rho * (2.0 * nu_t * sxy)
                         tau_new[o, 2] = inv_rho * (2.0 * nu_t * gyy + iso)
 
-    return _pad_to_lanes(rates)
+    return _pad_to_lanes(rates, always=per_lane)

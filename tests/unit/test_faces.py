@@ -10,13 +10,34 @@ SIZES = (0, 1, BLOCK - 1, BLOCK + 1, 3 * BLOCK + 17)
 
 
 @pytest.mark.parametrize("n", SIZES)
-def test_near_faces_equal_flatnonzero_on_a_strided_column(n):
+def test_near_faces_select_whole_cells_as_the_sort_computes_them(n):
+    origin, cell, length = -0.3, 0.07, 1.0
     pos = RNG.uniform(-0.1, 1.1, (n, 3))
-    pos[: n // 7, 2] = 0.1  # exactly on the lower threshold: not below it
-    pos[n // 7: n // 5, 2] = 0.9  # exactly on the upper one: at or above it
+    pos[: n // 7, 2] = origin + 5 * cell  # on a cell's lower edge
     x = pos[:, 2]  # a column of an (n, 3) array, as the image plan passes it
-    low, high = near_faces(x, 0.1, 0.9)
-    assert np.array_equal(low, np.flatnonzero(x < 0.1)) and np.array_equal(high, np.flatnonzero(x >= 0.9))
+    low, high = near_faces(x, origin, cell, length, 21, -length, 3)
+    # the cells the neighbour sort gives the shifted copies (neighbours._cell_keys: floor((x - origin) / cell))
+    want_low = np.flatnonzero(np.floor((x + length - origin) / cell) <= 21)
+    want_high = np.flatnonzero(np.floor((x - length - origin) / cell) >= 3)
+    assert np.array_equal(low, want_low) and np.array_equal(high, want_high)
+    assert n < 100 or 0 < len(low) < n and 0 < len(high) < n
+
+
+def test_halo_and_images_take_every_particle_of_a_cell_they_reach():
+    """A cell cut by the halo's reach comes whole: its lanes in the pair kernel do not depend on the ranks."""
+    from psph.decomposition import Decomposition
+
+    cell, reach = 0.1, 0.27
+    dec = Decomposition(None, [0.0], [1.0], (True,), reach, cell=cell, origin=[-0.35])
+    x = np.linspace(0.0, 1.0, 1001)[:-1]
+    low, high = dec._near(x, 0, 0.0, 1.0, 1.0, -1.0)
+    # images of the low face land above 1.0: every particle of the cells up to the one holding 1.0 + reach
+    last = np.floor((1.0 + reach + 0.35) / cell)
+    assert np.array_equal(low, np.flatnonzero(np.floor((x + 1.0 + 0.35) / cell) <= last))
+    assert x[low].max() > 0.34  # past the reach (0.27), to the end of its cell at 0.35
+    first = np.floor((0.0 - reach + 0.35) / cell)
+    assert np.array_equal(high, np.flatnonzero(np.floor((x - 1.0 + 0.35) / cell) >= first))
+    assert x[high].min() < 0.66  # below 1 - reach, from the start of its cell at 0.65
 
 
 @pytest.mark.parametrize("n", SIZES)
