@@ -155,11 +155,10 @@ class FluidRHS:
         if self.mdbc:
             self._wall_state(ps, arr, active, perm, cell_start)
         sw = self.sw
-        X, V, rho, mass = (_as_float(arr[k], sw.float_type) for k in ("pos", "vel", "rho", "mass"))
-        VV = _as_float(arr["velv"], sw.float_type) if self.no_slip else V
-        tau = _as_float(arr["tau"], sw.float_type) if sw.sps else _DUMMY2
+        X, V = arr["pos"], arr["vel"]
+        VV = arr["velv"] if self.no_slip else V
         n = X.shape[1]
-        p, c = np.empty(n, sw.float_type), np.empty(n, sw.float_type)
+        p, c = np.empty(n), np.empty(n)
         nm = case.numerics
         pressure_and_sound_speed(arr["rho"], case.fluid.rho0, nm.sound_speed, nm.gamma, nm.background_pressure, p, c)
         # outputs in the owned particles' order: the kernel writes row dest[i] for sorted particle i
@@ -171,7 +170,9 @@ class FluidRHS:
         gradc = np.zeros((n_own, case.dim)) if sw.shifting else _DUMMY2
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
         with numba.parallel_chunksize(work_item_chunks(n, numba.get_num_threads())):
-            self.kernel(X, V, VV, rho, mass, p, c, arr["kind"], active, dest, tau, arr["pos"],
+            # (a float32 kernel gets its copies of what its lanes read from the kernel's wrapper)
+            self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
+                        arr["tau"] if sw.sps else _DUMMY2, X,
                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,
@@ -204,12 +205,6 @@ class FluidRHS:
 
 _DUMMY1 = np.zeros(1)
 _DUMMY2 = np.zeros((1, 1))
-
-
-def _as_float(a: np.ndarray, float_type) -> np.ndarray:
-    """`a` in the pair kernel's float type: itself in float64, a rounded copy in float32 (the state and the
-    wall kernel stay float64)."""
-    return a if a.dtype == float_type else a.astype(float_type)
 
 
 # A boundary particle's step time relative to a fluid particle's: it scans the same candidates but sums

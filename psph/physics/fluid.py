@@ -144,27 +144,51 @@ def fold_lane(dst, m, src, l, three, sps, shift):
         dst[Q_DV, m] += src[Q_DV, l]
 
 
-def _pad_to_lanes(kernel, always: bool):
-    """Calls `kernel`, first padding the particles with inactive copies (no row reaches them), so every lane
-    reads inside the arrays: N_LANES of them if `always` (every block of lanes then starts at its row's
-    candidate b0), else only a set of fewer than N_LANES up to that many."""
+PAD_BLOCK = 8192  # particles per parallel block of _copy_padded
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def _copy_padded(src, out):
+    """out[:, :n] = src (in out's type), and each further column of out a copy of src's last one."""
+    d, n = src.shape
+    for b in prange((n + PAD_BLOCK - 1) // PAD_BLOCK):
+        for a in range(d):
+            for k in range(b * PAD_BLOCK, min(n, (b + 1) * PAD_BLOCK)):
+                out[a, k] = src[a, k]
+    for a in range(d):
+        for k in range(n, out.shape[1]):
+            out[a, k] = src[a, n - 1]
+
+
+def lane_array(a: np.ndarray, float_type, extra: int) -> np.ndarray:
+    """`a` ((n,) or (d, n)) in `float_type` (floats only) with `extra` padding particles: `a` itself if
+    nothing changes, else one parallel copy."""
+    dtype = float_type if a.dtype.kind == "f" else a.dtype
+    if extra == 0 and a.dtype == dtype:
+        return a
+    rows = a if a.ndim == 2 else a.reshape(1, -1)
+    out = np.empty((rows.shape[0], rows.shape[1] + extra), dtype)
+    _copy_padded(rows, out)
+    return out if a.ndim == 2 else out[0]
+
+
+def _pad_to_lanes(kernel, float_type, always: bool):
+    """Calls `kernel` with the arrays its lanes read in `float_type`, padded with inactive copies (no row
+    reaches them) so that every lane reads inside the arrays: N_LANES of them if `always` (every block of
+    lanes then starts at its row's candidate b0), else only a set of fewer than N_LANES up to that many.
+    dest and XR are read for active particles only."""
     def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, *rest):
         n = X.shape[1]
-        extra = N_LANES if always else (N_LANES - n if 0 < n < N_LANES else 0)
-        if extra:
-            def pad(a, axis=0):
-                width = [(0, 0)] * a.ndim
-                width[axis] = (0, extra)
-                return np.pad(a, width, mode="edge")
-            VV = None if VV is V else pad(VV, 1)  # the same array without no-slip walls: padded once
-            XR = None if XR is X else pad(XR, 1)
-            X, V = pad(X, 1), pad(V, 1)
-            VV = V if VV is None else VV
-            XR = X if XR is None else XR
-            rho, mass, p, c, kind, dest = map(pad, (rho, mass, p, c, kind, dest))
-            active = np.concatenate([active, np.zeros(extra, np.bool_)])
+        extra = N_LANES if always and n else (N_LANES - n if 0 < n < N_LANES else 0)
+        if extra or X.dtype != float_type:
+            def lanes(a):
+                return lane_array(a, float_type, extra)
+            same = VV is V  # without no-slip walls: one array, converted once
+            X, V, rho, mass, p, c, kind = map(lanes, (X, V, rho, mass, p, c, kind))
+            VV = V if same else lanes(VV)
             if tau.shape[-1] == n:  # (n_tau, n) with SPS
-                tau = pad(tau, 1)
+                tau = lanes(tau)
+            active = np.concatenate([active, np.zeros(extra, np.bool_)])
         kernel(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, *rest)
     rates.kernel = kernel
     return rates
@@ -423,4 +447,4 @@ def rates_kernel(sw: Switches):
                         tau_new[o, 1] = inv_rho * (2.0 * nu_t * sxy)
                         tau_new[o, 2] = inv_rho * (2.0 * nu_t * gyy + iso)
 
-    return _pad_to_lanes(rates, always=per_lane)
+    return _pad_to_lanes(rates, F, always=per_lane)

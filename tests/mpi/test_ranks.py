@@ -75,16 +75,20 @@ def assert_same(a: dict, b: dict):
 
 
 @pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec (install the project's mpich dependency)")
-@pytest.mark.parametrize("case, steps", [
-    ("taylor-green-2d", 60),   # periodic in both axes, slab axis periodic
-    ("poiseuille-2d", 60),     # mDBC no-slip walls, periodic along the slabs
-    ("dam-break-2d", 120),     # DBC walls, free surface, particles migrating between slabs
-    ("dam-break-3d", 10),      # 3D, periodic span
+@pytest.mark.parametrize("case, steps, precision", [
+    ("taylor-green-2d", 60, "float64"),   # periodic in both axes, slab axis periodic
+    ("poiseuille-2d", 60, "float64"),     # mDBC no-slip walls, periodic along the slabs
+    ("dam-break-2d", 120, "float64"),     # DBC walls, free surface, particles migrating between slabs
+    ("dam-break-3d", 10, "float64"),      # 3D, periodic span
+    # float32 sums each lane's candidates: the same only because halos and images hold whole cells
+    ("taylor-green-2d", 60, "float32"),   # (it differed from step 24 on while a halo could cut a cell)
+    ("dam-break-3d", 10, "float32"),
 ])
-def test_one_and_two_ranks_agree_bit_for_bit(tmp_path, case, steps):
+def test_one_and_two_ranks_agree_bit_for_bit(tmp_path, case, steps, precision):
     runs = {}
     for n in (1, 2):
-        r = psph(n, case, "--steps", steps, "--out", tmp_path / f"n{n}", "--set", "run.vtu=false")
+        r = psph(n, case, "--steps", steps, "--out", tmp_path / f"n{n}", "--set", "run.vtu=false",
+                 "--set", f'numerics.precision="{precision}"')
         assert r.returncode == 0, r.stderr
         runs[n] = final_state(tmp_path / f"n{n}")
     assert runs[1]["step"] == steps

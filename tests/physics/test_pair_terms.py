@@ -370,3 +370,61 @@ def test_sps_stress_and_dissipation(kernel, dim):
     assert dissipation < 0
     assert power_on - power_off == pytest.approx(dissipation, rel=1e-9)
     assert power_on < power_off
+
+
+# ---------------------------------------------------------------- float32 pair terms
+
+FLOAT32_SCENES = [("artificial", False, "fourtakas", "none"), ("laminar", True, "molteni", "delta_plus")]
+
+
+def disordered_state(case, seed):
+    """Jittered positions, random velocities, densities, masses (and SPS stresses): no sum cancels by symmetry."""
+    ps = build_particles(case)
+    rng = jitter(ps, case, 0.3, seed=seed)
+    n = len(ps)
+    ps["vel"][:] = rng.normal(0.0, 0.5, ps["vel"].shape)
+    ps["rho"][:] = RHO0 * (1 + 0.01 * rng.uniform(-1, 1, n))
+    ps["mass"][:] *= rng.uniform(0.9, 1.1, n)
+    if case.numerics.sps:
+        ps["tau"] = rng.normal(0.0, 1e-3, (n, 3 if case.dim == 2 else 6))
+    return ps
+
+
+@pytest.mark.parametrize("viscosity,sps,diffusion,shifting", FLOAT32_SCENES)
+@pytest.mark.parametrize("dim", [2, 3])
+def test_float32_pair_terms_agree_with_float64_to_single_precision(dim, viscosity, sps, diffusion, shifting):
+    """numerics.precision = "float32" rounds each pair's inputs and terms to single precision (epsilon 6e-8)
+    and sums them per lane. On the same disordered state every rate agrees with float64 to that precision
+    times the cancellation of its sum (measured 1e-7 to 2.3e-6 of each rate's largest value), and differs
+    from it, so the float32 kernel ran."""
+    cells, dp = BOX[dim]
+    rates = {}
+    for precision in ("float64", "float32"):
+        case = make_case(dim, cells, dp, viscosity=viscosity, sps=sps, nu=1e-2, density_diffusion=diffusion,
+                         shifting=shifting, alpha=0.5, gravity=[0.0] * (dim - 1) + [-9.81], c0=50.0,
+                         precision=precision)
+        ps = disordered_state(case, seed=dim)
+        r = make_rhs(case, ps).evaluate(ps)
+        order = np.argsort(ps["gid"])
+        rates[precision] = {k: getattr(r, k)[order] for k in ("acc", "drho", "signal", "tau", "gradc", "divr")
+                            if getattr(r, k) is not None}
+    for k, want in rates["float64"].items():
+        got = rates["float32"][k]
+        scale = np.abs(want).max()
+        assert scale > 0 and not np.array_equal(got, want), k
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-5 * scale, err_msg=k)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_float32_pair_forces_conserve_momentum_to_single_precision(dim):
+    """Each pair's force is computed twice (gather form), at i and at j, each rounded to float32: the total
+    force cancels to float32 round-off of the forces' sizes (measured 2e-8), not to float64's 1e-13."""
+    cells, dp = BOX[dim]
+    case = make_case(dim, cells, dp, viscosity="laminar", sps=True, nu=1e-2, density_diffusion="molteni",
+                     shifting="delta_plus", precision="float32")  # the second scene's kernel, without gravity
+    ps = disordered_state(case, seed=dim + 10)
+    rates = evaluate(case, ps)
+    force = ps["mass"][:, None] * rates.acc
+    total, size = force.sum(axis=0), np.abs(force).sum(axis=0)
+    np.testing.assert_allclose(total / size, 0.0, atol=2e-7)
+    assert np.abs(total / size).max() > 1e-12  # rounded in float32, not float64
