@@ -1,9 +1,9 @@
 """Slab decomposition of the fluid domain: ownership, halo ghosts, migration, balance and reductions.
 
 This is the only layer (with io) that talks MPI. Rank r owns the particles whose coordinate along
-the slab axis lies in [bounds[r], bounds[r+1]); ghosts are copies of particles within one kernel
-support of its slab faces, from the neighbour ranks or, across a periodic axis, from the wrapped
-image. One rank is the degenerate case of the same path: with no periodic axis it has no ghosts and
+the slab axis lies in [bounds[r], bounds[r+1]); ghosts are copies of particles within the halo reach
+(kernel support and skin) of its slab faces, from the neighbour ranks or, across a periodic axis, from
+the wrapped image, in whole cells of the neighbour grid. One rank is the degenerate case of the same path: with no periodic axis it has no ghosts and
 sends nothing. Messages (halos and migration alike) go to the two neighbour slabs only, as numpy
 buffers, one per field after the row counts: no pickling.
 
@@ -96,16 +96,20 @@ class Decomposition:
         self.bounds = bounds
 
     def _spaced(self, cuts: np.ndarray) -> np.ndarray:
-        """The balanced cuts (grid edge indices from lo) pushed apart to a support at least, so a crowd of
-        particles cannot make a slab too thin for its halo, mid-run included; refused only if the domain is short."""
+        """The balanced cuts (grid edge indices from lo) pushed apart to the halo reach and two cells at least, so a
+        crowd of particles cannot make a slab too thin for its halo, mid-run included; refused only if the domain
+        is short."""
         a = self.axis
-        m = int(np.floor(self.support / self.cell)) + 1  # cells per support, and the cell a halo's edge cuts
-        top = int(np.floor((self.length[a] - self.support) / self.cell))  # highest cut with a support above it
+        # cells per slab at least: the halo reach, the cell its edge cuts, and one more, so that a particle
+        # straying up to the skin past its face scans only cells its neighbour holds whole (a periodic copy of
+        # a cut sits off the grid: the top slab must be as thick)
+        m = int(np.floor(self.support / self.cell)) + 2
+        top = int(np.floor(self.length[a] / self.cell)) - m  # highest cut with m whole cells above it
         room = max(top // m + 1, 1)
         if self.size > room:
             raise DecompositionError(
                 f"{self.size} ranks give slabs thinner than the halo reach {self.support:.4g} m (kernel support "
-                f"and skin) along axis {'xyz'[a]}: its {self.length[a]:.4g} m have room for {room}; run on fewer "
+                f"and skin) and two cells along axis {'xyz'[a]}: its {self.length[a]:.4g} m have room for {room}; run on fewer "
                 f"ranks, or choose domain.slab_axis along a longer side")
         r = np.arange(1, self.size)
         low, high = r * m, top - (self.size - 1 - r) * m

@@ -90,11 +90,13 @@ def check_far_move_in_a_step_is_refused():
 
 
 def check_crowd_leaves_ranks_empty():
-    """All particles in one cell: slabs stay a support wide, two ranks own nothing, and everything still works."""
+    """All particles in one cell: slabs stay a support and two cells wide, two ranks own nothing, and everything
+    still works."""
     n = 200
     dec = decomposition()
-    ps = dec.select_own(particles(np.linspace(0.05, 0.09, n)))
-    assert np.all(np.diff(dec.bounds[1:-1]) >= SUPPORT - 1e-12) and dec.bounds[1] >= SUPPORT - 1e-12
+    ps = dec.select_own(particles(np.linspace(0.25, 0.29, n)))  # the cell below slab 1's halo edge (0.4 - 0.2)
+    width = SUPPORT + 2 * CELL - 1e-12
+    assert np.all(np.diff(dec.bounds[1:-1]) >= width) and dec.bounds[1] >= width
     assert len(ps) == (n if dec.rank == 0 else 0)
     ghosts = dec.halo(ps, ("pos", "gid"))
     assert len(ghosts["gid"]) == (n if dec.rank == 1 else 0)  # the face of slab 1 is within a support of all
@@ -105,7 +107,9 @@ def check_crowd_leaves_ranks_empty():
 
 
 def check_periodic_halo_is_complete():
-    """Ghosts are exactly the particles and periodic images within a support of the slab, bit for bit."""
+    """Ghosts are the particles and periodic images within a support of the slab, bit for bit, and then
+    the rest of every cell of the grid that holds one of them (whole cells: the float32 kernel's lanes
+    depend on the content of a row of cells), and nothing from farther than a support and a cell."""
     n = 4000
     x = np.random.default_rng(2).uniform(0.0, LENGTH, n)
     dec = decomposition(periodic=True)
@@ -113,13 +117,24 @@ def check_periodic_halo_is_complete():
     ps = dec.select_own(full)
     ghosts = dec.halo(ps, ("pos", "gid", "kind"))
     lo, hi = dec.slab
-    want = set()
+    near, around, cell_of = set(), {}, {}
     for shift in (-LENGTH, 0.0, LENGTH):
         xs = full["pos"][:, 0] + shift
-        near = ((xs >= lo - SUPPORT) & (xs < lo)) | ((xs >= hi) & (xs < hi + SUPPORT))
-        want |= {(int(g), float(a), float(b)) for g, a, b in zip(full["gid"][near], xs[near], full["pos"][near, 1])}
+        key = [(int(g), float(a), float(b)) for g, a, b in zip(full["gid"], xs, full["pos"][:, 1])]
+        outside = (xs < lo) | (xs >= hi)
+        within = ((xs >= lo - SUPPORT) & (xs < lo)) | ((xs >= hi) & (xs < hi + SUPPORT))
+        cells = np.floor((xs - dec.origin[0]) / CELL).astype(int)
+        for k in np.flatnonzero(within):
+            near.add(key[k])
+        for k in np.flatnonzero(outside & (xs > lo - SUPPORT - 2 * CELL) & (xs < hi + SUPPORT + 2 * CELL)):
+            around.setdefault(cells[k], set()).add(key[k])
+            cell_of[key[k]] = cells[k]
     got = {(int(g), float(a), float(b)) for g, (a, b) in zip(ghosts["gid"], ghosts["pos"])}
-    assert got == want
+    assert near <= got
+    assert got <= set(cell_of)  # none from farther than a support and a cell
+    for c in {cell_of[k] for k in got}:
+        assert around[c] <= got, f"cell {c} came in part"
+    assert len(got) > len(near)  # the cells the support cuts came whole
     assert np.array_equal(ghosts["kind"], ghosts["gid"] % 3)
 
 

@@ -82,6 +82,8 @@ def assert_same(a: dict, b: dict):
     ("dam-break-3d", 10, "float64"),      # 3D, periodic span
     # float32 sums each lane's candidates: the same only because halos and images hold whole cells
     ("taylor-green-2d", 60, "float32"),   # (it differed from step 24 on while a halo could cut a cell)
+    ("poiseuille-2d", 60, "float32"),
+    ("dam-break-2d", 120, "float32"),
     ("dam-break-3d", 10, "float32"),
 ])
 def test_one_and_two_ranks_agree_bit_for_bit(tmp_path, case, steps, precision):

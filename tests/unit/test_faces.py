@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from psph.decomposition.faces import BLOCK, near_faces, wrap_axis
+from psph.neighbours import Grid, cell_keys
 
 RNG = np.random.default_rng(5)
 SIZES = (0, 1, BLOCK - 1, BLOCK + 1, 3 * BLOCK + 17)
@@ -11,15 +12,19 @@ SIZES = (0, 1, BLOCK - 1, BLOCK + 1, 3 * BLOCK + 17)
 
 @pytest.mark.parametrize("n", SIZES)
 def test_near_faces_select_whole_cells_as_the_sort_computes_them(n):
-    origin, cell, length = -0.3, 0.07, 1.0
+    origin, cell, length = -1.3, 0.07, 1.0
     pos = RNG.uniform(-0.1, 1.1, (n, 3))
-    pos[: n // 7, 2] = origin + 5 * cell  # on a cell's lower edge
+    pos[: n // 7, 2] = origin + 25 * cell  # on a cell's lower edge
     x = pos[:, 2]  # a column of an (n, 3) array, as the image plan passes it
-    low, high = near_faces(x, origin, cell, length, 21, -length, 3)
-    # the cells the neighbour sort gives the shifted copies (neighbours._cell_keys: floor((x - origin) / cell))
-    want_low = np.flatnonzero(np.floor((x + length - origin) / cell) <= 21)
-    want_high = np.flatnonzero(np.floor((x - length - origin) / cell) >= 3)
-    assert np.array_equal(low, want_low) and np.array_equal(high, want_high)
+    low, high = near_faces(x, origin, cell, length, 40, -length, 15)
+    # the cells the neighbour sort gives the shifted copies (a grid of one row along x)
+    grid = Grid(np.array([origin, origin]), cell, np.array([100, 1]), 2 * cell)
+
+    def sort_cells(shift):
+        return cell_keys(grid, 1, (np.column_stack([x + shift, np.zeros(n)]), np.zeros(n, np.int64)))[0]
+
+    assert np.array_equal(low, np.flatnonzero(sort_cells(length) <= 40))
+    assert np.array_equal(high, np.flatnonzero(sort_cells(-length) >= 15))
     assert n < 100 or 0 < len(low) < n and 0 < len(high) < n
 
 
