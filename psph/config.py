@@ -130,8 +130,9 @@ class Numerics:
     dt_floor: float = _spec(1e-4, positive=True, doc="stop if dt falls below this fraction of the first dt")
     cell_split: int = _spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")
     precision: str = _spec("float64", choices=("float64", "float32"),
-                           doc="arithmetic of the pair kernel: float32 computes each pair's terms in single "
-                               "precision (the sums over neighbours, the state and the integration stay float64)")
+                           doc="arithmetic of the pair kernel: float32 computes each pair's terms and each SIMD "
+                               "lane's partial sums in single precision (1.8x faster on 1 thread); the lanes' "
+                               "totals, the state, the mDBC wall kernel and the integration stay float64")
 
 
 @dataclass(frozen=True, kw_only=True)

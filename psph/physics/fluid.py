@@ -41,12 +41,15 @@ FLUID, BOUNDARY = 0, 1
 N_PARAMS = 15
 
 CHUNK = 64  # particles per parallel work item (one row buffer each)
-# Candidates go through the kernel N_LANES at a time: a vectorised loop computes each lane's contributions,
-# then a serial loop adds them in candidate order. Out-of-support lanes add an exact 0.0, so the sums are
-# the same whatever extra out-of-support candidates a rank's halo holds. The kernel is compiled without
-# fastmath: no reassociation of the serial sums, and no contraction or reciprocal rewrites that could
-# round a candidate differently in the vector body and a scalar remainder.
-N_LANES = 8  # float64: one AVX-512 register, two AVX2 ones
+# Candidates go through the kernel N_LANES at a time: a vectorised loop computes each lane's contributions.
+# float64 then adds them serially in candidate order: out-of-support lanes add an exact 0.0, so the sums do
+# not depend on which lane a candidate took. float32 adds them to per-lane float32 partial sums in the same
+# vectorised loop (the serial adds held it to float64's speed), and those 8 into float64 sums in lane
+# order: a candidate's lane is its place in its row of cells, the same on any number of ranks because
+# halos and images carry whole cells. The kernel is compiled without fastmath: no reassociation, and no
+# contraction or reciprocal rewrites that could round a candidate differently in the vector body and a
+# scalar remainder.
+N_LANES = 8  # float64: two 256-bit registers (LLVM's preferred width here), float32: one
 LANES = np.uint64(N_LANES)  # unsigned: array indices without negative-index wrap-around
 U = np.uint64
 # rows of the per-lane buffer
@@ -65,7 +68,7 @@ class Switches:
     diffusion: int
     shifting: bool
     dbc_walls: bool = True  # wall densities from continuity (DBC); False under mDBC, which sets them itself
-    float32: bool = False  # each pair's terms in float32; the sums over neighbours stay float64
+    float32: bool = False  # each pair's terms, and each lane's partial sums, in float32
 
     @property
     def float_type(self):
@@ -309,7 +312,7 @@ def rates_kernel(sw: Switches):
                         first, last = lane_window(b0, hi, j0, F)
                         any_keep = False
                         # every lane computes; a lane outside [b0, hi), outside the support or on i itself
-                        # contributes an exact 0.0 to the serial sums below
+                        # contributes an exact 0.0 to the sums
                         for l in range(LANES):
                             j = j0 + l
                             dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
