@@ -72,6 +72,19 @@ def jitter(ps, case, amount, seed):
     return rng
 
 
+def disordered_state(case, seed):
+    """Jittered positions, random velocities, densities, masses (and SPS stresses): no sum cancels by symmetry."""
+    ps = build_particles(case)
+    rng = jitter(ps, case, 0.3, seed=seed)
+    n = len(ps)
+    ps["vel"][:] = rng.normal(0.0, 0.5, ps["vel"].shape)
+    ps["rho"][:] = RHO0 * (1 + 0.01 * rng.uniform(-1, 1, n))
+    ps["mass"][:] *= rng.uniform(0.9, 1.1, n)
+    if case.numerics.sps:
+        ps["tau"] = rng.normal(0.0, 1e-3, (n, 3 if case.dim == 2 else 6))
+    return ps
+
+
 # ---------------------------------------------------------------- equation of state
 
 
@@ -140,14 +153,7 @@ def test_linear_momentum_is_conserved(kernel, dim, viscosity, sps):
     cells, dp = BOX[dim]
     case = make_case(dim, cells, dp, kernel=kernel, viscosity=viscosity, sps=sps, nu=1e-2,
                      density_diffusion="molteni", alpha=0.5)
-    ps = build_particles(case)
-    rng = jitter(ps, case, 0.3, seed=dim)
-    n = len(ps)
-    ps["vel"][:] = rng.normal(0.0, 0.5, ps["vel"].shape)
-    ps["rho"][:] = RHO0 * (1 + 0.01 * rng.uniform(-1, 1, n))
-    ps["mass"][:] *= rng.uniform(0.9, 1.1, n)
-    if sps:
-        ps["tau"] = rng.normal(0.0, 1e-3, (n, 3 if dim == 2 else 6))
+    ps = disordered_state(case, seed=dim)
     rates = evaluate(case, ps)
     force = ps["mass"][:, None] * rates.acc
     total, size = force.sum(axis=0), np.abs(force).sum(axis=0)
@@ -375,19 +381,6 @@ def test_sps_stress_and_dissipation(kernel, dim):
 # ---------------------------------------------------------------- float32 pair terms
 
 FLOAT32_SCENES = [("artificial", False, "fourtakas", "none"), ("laminar", True, "molteni", "delta_plus")]
-
-
-def disordered_state(case, seed):
-    """Jittered positions, random velocities, densities, masses (and SPS stresses): no sum cancels by symmetry."""
-    ps = build_particles(case)
-    rng = jitter(ps, case, 0.3, seed=seed)
-    n = len(ps)
-    ps["vel"][:] = rng.normal(0.0, 0.5, ps["vel"].shape)
-    ps["rho"][:] = RHO0 * (1 + 0.01 * rng.uniform(-1, 1, n))
-    ps["mass"][:] *= rng.uniform(0.9, 1.1, n)
-    if case.numerics.sps:
-        ps["tau"] = rng.normal(0.0, 1e-3, (n, 3 if case.dim == 2 else 6))
-    return ps
 
 
 @pytest.mark.parametrize("viscosity,sps,diffusion,shifting", FLOAT32_SCENES)
