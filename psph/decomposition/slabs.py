@@ -242,22 +242,17 @@ class Decomposition:
         """Per direction: (dest, source, index, shift) of the particles in the cells within a support of the
         slab face (cells in the receiver's frame, which `shift` moves them into across a periodic face)."""
         x, (lo, hi) = pos[:, self.axis], self.slab
-        sends = []
-        for direction, dest, source, shift in self._neighbours():
-            if direction < 0:
-                idx = self._near(x, self.axis, lo, shift, None, 0.0)[0]
-            else:
-                idx = self._near(x, self.axis, None, 0.0, hi, shift)[1]
-            sends.append((dest, source, idx, shift))
-        return sends
+        (_, dest_d, source_d, shift_d), (_, dest_u, source_u, shift_u) = self._neighbours()  # down, then up
+        low, high = self._near(x, self.axis, lo, shift_d, hi, shift_u)  # one pass for both faces
+        return [(dest_d, source_d, low, shift_d), (dest_u, source_u, high, shift_u)]
 
     def _near(self, x, a, lo, low_shift, hi, high_shift):
         """near_faces along axis a: the particles in the cells within a support above face `lo` and below
-        face `hi` (None: no face), in the frames their shifts move them into."""
+        face `hi`, in the frames their shifts move them into."""
         o, c, reach = self.origin[a], self.cell, self.support
-        none = 2 ** 62  # a cell index no particle has (also for an infinite face: the domain's outer slabs)
-        low_last = face_cell(lo, reach, low_shift, o, c) if lo is not None and np.isfinite(lo) else -none
-        high_first = face_cell(hi, -reach, high_shift, o, c) if hi is not None and np.isfinite(hi) else none
+        none = 2 ** 62  # a cell index no particle has: for an infinite face (the domain's outer slabs)
+        low_last = face_cell(lo, reach, low_shift, o, c) if np.isfinite(lo) else -none
+        high_first = face_cell(hi, -reach, high_shift, o, c) if np.isfinite(hi) else none
         return near_faces(x, o, c, low_shift, low_last, high_shift, high_first)
 
     def _exchange(self, ps, names, sends, counts=None, keep=None):

@@ -308,7 +308,7 @@ def rates_kernel(sw: Switches):
                 for k in range(n_rows):
                     lo, hi = U(rows[k, 0]), U(rows[k, 1])
                     for b0 in range(lo, hi, LANES):
-                        j0 = b0 if per_lane else lane_start(b0, n_u)  # per_lane: the arrays are padded
+                        j0 = lane_start(b0, n_u)  # b0 itself in per_lane mode: its arrays are padded
                         first, last = lane_window(b0, hi, j0, F)
                         any_keep = False
                         # every lane computes; a lane outside [b0, hi), outside the support or on i itself
