@@ -16,7 +16,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="psph",
         description="Weakly compressible SPH for flexible flapping wings. "
                     "Run a built-in case by name or a TOML case file; `mpirun -n N psph CASE` runs on N ranks.",
-        epilog="psph bench [--quick] runs the benchmarks (from a source checkout). Output (in --out): summary.json, timeseries.csv, log.txt, snapshots/*.h5 and *.vtu, "
+        epilog="psph bench [--quick] runs the benchmarks (python -m benchmarks, installed with psph). Output (in --out): summary.json, timeseries.csv, log.txt, snapshots/*.h5 and *.vtu, "
                "particles.pvd (ParaView), checkpoint.h5 (for --restart).")
     p.add_argument("case", nargs="?", help="built-in case name (see --list) or path to a .toml case file")
     p.add_argument("--list", action="store_true", help="list the built-in cases and exit")
@@ -127,15 +127,28 @@ def _out_allowed(out: Path, args, comm) -> bool:
 
 
 def _bench(argv) -> int:
-    """`psph bench ...` is `python -m benchmarks ...` (the benchmarks live in the source checkout)."""
+    """`psph bench ...` is `python -m benchmarks ...`: the benchmarks package installed with psph, or, for
+    psph run from a source checkout (an editable install), that checkout's."""
+    import importlib
+    import importlib.util
+
     checkout = Path(__file__).resolve().parents[1]
-    if (checkout / "benchmarks" / "__main__.py").is_file():
+    if (checkout / "pyproject.toml").is_file() and (checkout / "benchmarks" / "__main__.py").is_file():
         sys.path.insert(0, str(checkout))
+    fix = ("reinstall psph from its source folder or a wheel built from it (pip install PATH), which installs "
+           "the benchmarks with it, or run python -m benchmarks in a psph checkout")
     try:
-        from benchmarks.__main__ import main as bench_main
-    except ImportError:
-        return _error("psph bench runs the benchmarks of a source checkout: run it from the psph folder "
-                      "(or use python -m benchmarks there)")
+        spec = importlib.util.find_spec("benchmarks")
+    except (ImportError, ValueError):
+        spec = None
+    if spec is None:
+        return _error(f"psph bench: no benchmarks package is installed with this psph: {fix}")
+    package = importlib.import_module("benchmarks")
+    if not getattr(package, "PSPH_BENCHMARKS", False):
+        where = getattr(package, "__file__", None) or list(getattr(package, "__path__", []))
+        return _error(f"psph bench: the benchmarks package found ({where}) is not psph's: {fix}")
+    from benchmarks.__main__ import main as bench_main
+
     bench_main(argv)
     return EXIT_OK
 
