@@ -2,7 +2,7 @@
 
 --quick (a few minutes): coarse resolutions of Poiseuille and Taylor-Green on 1 and 2 ranks, a 3D
 dam-break throughput measurement at 30k particles, and the static structure cases on coarse meshes. The
-full run (35 minutes on this 2-core machine) takes every validation case (hydrostatic 2D/3D, Poiseuille,
+full run (the README gives its run time) takes every validation case (hydrostatic 2D/3D, Poiseuille,
 Taylor-Green, dam break 2D/3D) at three resolutions on 1 and 2 ranks, 100k / 1M particles at 1 and 2
 threads, and the CSM3 mesh study. Each run's phase split, pairs/s and memory per particle are in the tables.
 """
@@ -15,7 +15,7 @@ from benchmarks import accuracy, structure, throughput
 
 def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="a few minutes instead of about 35")
+    p.add_argument("--quick", action="store_true", help="a few minutes: coarse resolutions of two cases")
     p.add_argument("--out", default="benchmark-results")
     args = p.parse_args(argv)
     out = Path(args.out)

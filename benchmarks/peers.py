@@ -306,7 +306,8 @@ DIFFERENCES = [
     "(its default, which beat its spatial hash and tree NNPS and its build without OpenMP at one thread here).",
     "psph also records its diagnostics and the front every step (its default time series); PySPH records nothing "
     "between snapshots. Both write a full snapshot at the first step past every output interval.",
-    "Arithmetic: psph's kernels use fastmath and float64; PySPH's generated Cython float64.",
+    "Arithmetic: psph's kernels are compiled without fastmath (no reassociation or contraction) and compute in "
+    "float64 (numerics.precision's default); PySPH's generated Cython float64.",
 ]
 
 
@@ -317,7 +318,7 @@ def install_pysph(venv: Path, log_path: Path) -> Path | None:
     python = venv / "bin" / "python"
     if python.exists() and _imports_pysph(python):
         return python
-    print(f"peers: installing PySPH into {venv} (a source build, about 4-6 minutes once) ...", flush=True)
+    print(f"peers: installing PySPH into {venv} (a source build, several minutes, once) ...", flush=True)
     steps = [[sys.executable, "-m", "venv", str(venv)],
              [str(python), "-m", "pip", "install", "--pre", *PYSPH_REQUIREMENTS]]
     try:

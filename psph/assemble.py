@@ -20,10 +20,11 @@ from psph.physics.walls import mdbc_kernel
 VISCOSITY = {"none": fluid.VISC_NONE, "artificial": fluid.VISC_ARTIFICIAL, "laminar": fluid.VISC_LAMINAR}
 DIFFUSION = {"none": fluid.DIFF_NONE, "molteni": fluid.DIFF_MOLTENI, "fourtakas": fluid.DIFF_FOURTAKAS}
 # The pair kernel's threads take work items of this many chunks (of fluid.CHUNK particles) at a time,
-# dynamically: wall and surface chunks do less work. The kernel alone on 2 threads, 3D dam break at 1e5,
-# 15 interleaved rounds: 16-32 chunks 1.94-1.95x, 2 chunks 1.89x, 64 1.92x, a static split 1.87x (likely
-# because a thread's longer run of neighbouring particles reuses more of the neighbours' cache lines; not
-# measured). A small scene gets smaller items, so that each thread still has several.
+# dynamically: wall and surface chunks do less work. 16 was the best size measured on 2 threads: smaller
+# and larger items and a static split were slower (figures: the README's Benchmarks section and
+# benchmarks/results/implementation-choices-2026-12-15-intel.md), likely because a thread's longer run
+# of neighbouring particles reuses more of the neighbours' cache lines. A small scene gets smaller items,
+# so that each thread still has several.
 CHUNKS_PER_ITEM = 16
 MIN_ITEMS_PER_THREAD = 8
 # what the pair kernels read of a neighbour, and so what a halo carries
@@ -208,8 +209,9 @@ _DUMMY2 = np.zeros((1, 1))
 
 
 # A boundary particle's step time relative to a fluid particle's: it scans the same candidates but sums
-# only the continuity term from its fluid neighbours, 0.21-0.22 of a fluid particle's kernel time on the 3D
-# dam break (python -m benchmarks.boundary_cost), plus the sorting and integration every particle costs.
+# only the continuity term from its fluid neighbours (its kernel time against a fluid particle's:
+# python -m benchmarks.boundary_cost, recorded in the README), plus the sorting and integration every
+# particle costs.
 BOUNDARY_COST = 0.25
 
 

@@ -23,8 +23,9 @@ from psph.config import expected_max_speed
 from psph.particles import ParticleSet, copy_of
 
 
-# Element-wise updates and maxima run in parallel: serial, they were 4 % of a 2-thread step at
-# 1e5 particles. Each element is computed as before and a max is exact in any order, so no bit changes.
+# Element-wise updates and maxima run in parallel (serial, they were a measurable part of a 2-thread
+# step: benchmarks/results/implementation-choices-2026-12-15-intel.md). Each element is computed as
+# before and a max is exact in any order, so no bit changes.
 @njit(parallel=True, cache=True, error_model="numpy")
 def _axpy(y, a, x):
     """y += a x for (n, d) arrays, in place (no temporaries the size of the state)."""

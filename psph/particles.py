@@ -20,8 +20,9 @@ def _gather(own, ghost, index, out):
 
 @njit(parallel=True, cache=True)
 def _gather_rows(own, ghost, index, out_t):
-    """_gather for (n, d) fields into out_t[:, i], element by element (a row assignment per particle ran 2-3x
-    slower). out_t is a (d, n) array (the layout the pair kernels read) or the transpose of an (n, d) one."""
+    """_gather for (n, d) fields into out_t[:, i], element by element (a row assignment per particle was
+    slower: benchmarks/results/implementation-choices-2026-12-15-intel.md). out_t is a (d, n) array
+    (the layout the pair kernels read) or the transpose of an (n, d) one."""
     n_own, d = own.shape[0], own.shape[1]
     for i in prange(index.shape[0]):
         j = index[i]
@@ -56,7 +57,7 @@ def gather(own: np.ndarray, index: np.ndarray, ghost: np.ndarray | None = None, 
 
 @njit(parallel=True, cache=True)
 def is_identity(order):
-    """order[i] == i for every i (a sort that moved nothing), in parallel: serial it was 0.5 ms a step at 1e5."""
+    """order[i] == i for every i (a sort that moved nothing), in parallel (the serial check was slower)."""
     moved = 0
     for i in prange(order.shape[0]):
         if order[i] != i:

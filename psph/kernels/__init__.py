@@ -1,6 +1,6 @@
-"""Smoothing kernels, as njit functions of r^2 (no square root where the kernel does not need one).
+"""Smoothing kernels, as njit functions of q = r / h (the caller takes the square root of r^2 once per pair).
 
-Both kernels have support 2h. `kernel_f` returns F with grad_i W_ij = F(r) * (x_i - x_j), so
+Both kernels have support 2h. `kernel_f` returns F with grad_i W_ij = F(q) * (x_i - x_j), so
 a pair term needs no division by r. Kernel ids are plain integers so jitted closures can capture
 them as compile-time constants. `kernel_functions` gives the same functions computing in float32.
 """

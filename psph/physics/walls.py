@@ -9,13 +9,13 @@ and the wall particle takes rho_b = rho_g + grad rho_g . (x_b - x_g). Where A is
 (few fluid neighbours) a Shepard average is used; with no fluid in reach rho_b = rho0.
 For a no-slip wall the viscous terms see v_b = 2 v_wall - v_g, v_g interpolated the same way ("mirror",
 as DualSPHysics). That is exact for a velocity linear across the wall; for a curved profile both the
-mirror and the linear interpolation's one-sided error show: Poiseuille's profile ran a uniform 0.22 %
-fast at 40 particles across. The "quadratic" rule fits v = c + G (x - x_g) + quadratic terms at the ghost
+mirror and the linear interpolation's one-sided error show: Poiseuille's profile runs uniformly fast
+(the README gives the measured errors). The "quadratic" rule fits v = c + G (x - x_g) + quadratic terms at the ghost
 node (weighted least squares, weights V_j W_gj) and takes, per component along the wall normal n, the
 quadratic through the wall velocity on the wall surface (halfway between b and g, at distance d from
 each) and the fit's value and normal derivative at g, continued to b:
     v_b = 4 v_wall - 3 v_g + 2 d (n . grad) v_g,
-exact for any quadratic profile (Poiseuille: 0.006 % at 40 across) and equal to the mirror for a linear
+exact for any quadratic profile (as Poiseuille's) and equal to the mirror for a linear
 one. A slip it cannot resolve (uniform v over a wall at rest) it answers with -3 v, the mirror with -v.
 Where the fit is poorly conditioned (its determinant below QUAD_DET_REL of a full support's), the
 mirror is used.
