@@ -1,6 +1,6 @@
 """The quasi-flexible wing: rigid film panels on a driven root, held by linear spring-dampers at the vein ends.
 
-psph's reading of the original study's model (DESIGN.md section 2): the panels are the fan sectors between
+psph's reading of the study's model (docs/reference-problem.md): the panels are the fan sectors between
 successive rods (see psph.solid.wing). Each panel is a rigid body joined to the driven root corner by a ball
 joint (three rotational degrees of freedom). At the vein ends, linear spring-dampers of zero rest length act:
   - anchor springs tie each panel corner to where the rigid, driven wing would hold it (stiffness k_anchor);

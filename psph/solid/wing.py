@@ -40,7 +40,7 @@ class Planform:
         return 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
-# The five wings of the study (DESIGN.md section 2): span, root chord 90 mm, trailing-edge span, m.
+# The five wings of the study (docs/reference-problem.md): span, root chord 90 mm, trailing-edge span, m.
 WING_PRESETS = {f"wing-{mm}": Planform(mm / 1000, 0.090, te / 1000)
                 for mm, te in ((100, 47), (120, 56), (140, 65), (160, 74), (180, 83))}
 

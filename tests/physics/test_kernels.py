@@ -32,7 +32,7 @@ def kernel_values(name, dim, r, h=H):
 
 
 def reference_w(name, q):
-    """The textbook shapes without a_D: Wendland C2 (1 - q/2)^4 (2q + 1) (DESIGN.md §3);
+    """The textbook shapes without a_D: Wendland C2 (1 - q/2)^4 (2q + 1) (Wendland 1995; docs/physics.md);
     cubic B-spline 1 - 3/2 q^2 + 3/4 q^3 (q < 1), (2 - q)^3 / 4 (1 <= q < 2) (Monaghan & Lattanzio 1985)."""
     q = np.asarray(q, float)
     if name == "wendland":
