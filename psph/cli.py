@@ -6,13 +6,22 @@ import argparse
 import os
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 2, 3
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors as one line (the usage is what psph --help is for)."""
+
+    def error(self, message):
+        _error(f"{message} (psph --help lists the options)")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="psph",
         description="Weakly compressible SPH for flexible flapping wings. "
                     "Run a built-in case by name or a TOML case file; `mpirun -n N psph CASE` runs on N ranks.",
@@ -35,8 +44,25 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _error(msg: str, code: int = EXIT_BAD_INPUT) -> int:
-    print(f"psph: error: {msg}", file=sys.stderr)
+    """One line on stderr, from rank 0 alone (every rank finds the same bad input; one says so)."""
+    if _launcher_rank() == 0:
+        print(f"psph: error: {msg}", file=sys.stderr, flush=True)
     return code
+
+
+def _warn(msg: str) -> None:
+    if _launcher_rank() == 0:
+        print(f"psph: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def _launcher_rank() -> int:
+    """This process's rank as the MPI launcher numbered it (0 without one): known before MPI starts."""
+    for var in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "SLURM_PROCID"):
+        try:
+            return int(os.environ[var])
+        except (KeyError, ValueError):
+            continue
+    return 0
 
 
 def _list_cases() -> int:
@@ -73,15 +99,20 @@ def load(args):
     return case, dump_toml(doc)
 
 
-def _set_threads(requested, comm) -> None:
+def _ranks_on_node(comm) -> int:
+    return comm.Split_type(_mpi().COMM_TYPE_SHARED).Get_size() if comm is not None else 1
+
+
+def _set_threads(requested, local: int) -> None:
     import numba
 
     cores = os.cpu_count() or 1
-    local = comm.Split_type(_mpi().COMM_TYPE_SHARED).Get_size() if comm is not None else 1
-    default = max(1, cores // local)
-    n = requested or default
-    if n * local > cores and comm.Get_rank() == 0:
-        print(f"psph: warning: {local} ranks x {n} threads exceed the {cores} cores (oversubscribed)", file=sys.stderr)
+    n = requested or max(1, cores // local)
+    if n * local > cores:
+        _warn(f"{local} ranks x {n} threads exceed the {cores} cores (oversubscribed)")
+    if n > numba.config.NUMBA_NUM_THREADS:
+        _warn(f"--threads {n}: numba allows at most {numba.config.NUMBA_NUM_THREADS} here (NUMBA_NUM_THREADS); "
+              f"using {numba.config.NUMBA_NUM_THREADS}")
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
 
 
@@ -101,7 +132,24 @@ def _mpi():
     return MPI
 
 
-def _earlier_run_problem(out: Path, overwrite: bool, restart: bool) -> str | None:
+def _out_problem(out: Path, overwrite: bool, restart: bool) -> str | None:
+    """Why a run may not write into --out (None: it may), found before anything is written."""
+    from psph.io.lock import holder_of
+
+    if out.exists() and not out.is_dir():
+        return f"--out {out} is not a directory (it is a file or a device): give a folder for the run's output"
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"--out {out} lies under {parent}, which is a file, not a folder: give another --out"
+    try:   # the one sure test that the folder can be made: make one there, and take it away
+        os.rmdir(tempfile.mkdtemp(prefix=".psph-probe-", dir=parent))
+    except OSError as exc:
+        return f"--out {out}: cannot create a folder in {parent} ({exc.strerror}): give another --out"
+    busy = holder_of(out)
+    if busy:
+        return f"output directory {out} is in use by a running psph ({busy}); wait for it to end, or use another --out"
     if not restart and not overwrite and out.exists() and any(out.iterdir()):
         return f"output directory {out} holds an earlier run; use another --out, or --overwrite to replace it"
     return None
@@ -111,19 +159,14 @@ def _clear_earlier_run(out: Path, restart: bool):
     if restart or not out.exists():
         return
     shutil.rmtree(out / "snapshots", ignore_errors=True)
-    for f in ("summary.json", "timeseries.csv", "log.txt", "checkpoint.h5", "particles.pvd", "case.toml",
-              "solid.pvd", "tip_displacement.png"):
+    for f in ("summary.json", "timeseries.csv", "log.txt", "checkpoint.h5", "last_good.h5", "particles.pvd",
+              "case.toml", "solid.pvd", "tip_displacement.png"):
         (out / f).unlink(missing_ok=True)
 
 
-def _out_allowed(out: Path, args, comm) -> bool:
-    """Rank 0 looks at --out and every rank learns its verdict, so that none goes on alone into the run's
-    collective steps."""
-    problem = _earlier_run_problem(out, args.overwrite, args.restart is not None) if comm.Get_rank() == 0 else None
-    problem = comm.bcast(problem, root=0)
-    if problem is not None and comm.Get_rank() == 0:
-        _error(problem)
-    return problem is None
+def _agreed(problem_on_root, comm) -> str | None:
+    """Rank 0's verdict on every rank, so that none goes on alone into the run's collective steps."""
+    return comm.bcast(problem_on_root, root=0) if comm.Get_size() > 1 else problem_on_root
 
 
 def _bench(argv) -> int:
@@ -166,10 +209,69 @@ def main(argv=None) -> int:
         print(describe_defaults())
         return EXIT_OK
     if not args.case:
-        _parser().print_usage(sys.stderr)
-        return _error("name a case (psph --list shows the built-in ones) or a .toml case file")
-    from psph.errors import CaseError, CheckpointError
+        return _error("name a case (psph --list shows the built-in ones) or a .toml case file; psph --help for more")
+    try:
+        return _run(args, argv)
+    except KeyboardInterrupt:
+        return _error("stopped at once by a second Ctrl-C, without a checkpoint of this moment (the last periodic "
+                      "one, if any, is in --out)", 130)
+    except MemoryError:
+        return _error("ran out of memory: use a larger numerics.dp, fewer ranks per node or a bigger machine")
+    except Exception as exc:   # a bug, not bad input: one line, and the traceback kept for the report
+        if os.environ.get("PSPH_DEBUG"):
+            raise
+        return _internal_error(exc)
 
+
+def _internal_error(exc: Exception) -> int:
+    import traceback
+
+    path = Path(tempfile.gettempdir()) / f"psph-crash-{os.getpid()}.txt"
+    try:
+        path.write_text("psph " + " ".join(sys.argv[1:]) + "\n\n" + traceback.format_exc())
+        where = f"the traceback is in {path}"
+    except OSError:
+        where = "set PSPH_DEBUG=1 to see the traceback"
+    print(f"psph: internal error: {type(exc).__name__}: {exc} (a bug in psph: {where}; please report it with the "
+          f"case file)", file=sys.stderr, flush=True)
+    try:
+        comm = _mpi().COMM_WORLD
+        if comm.Get_size() > 1:
+            comm.Abort(1)   # the other ranks may be waiting in a collective step: end them too
+    except Exception:
+        pass
+    return 1
+
+
+def _resume_command(argv, out: Path, ranks: int) -> str:
+    """The command line that continues this run from its checkpoint: the same case and overrides."""
+    import shlex
+
+    kept, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        if a in ("--restart", "--out"):
+            skip = True
+            continue
+        if a == "--overwrite" or a.startswith(("--restart=", "--out=")):
+            continue
+        kept.append(a)
+    launcher = ["mpirun", "-n", str(ranks)] if ranks > 1 else []
+    return shlex.join([*launcher, "psph", *kept, "--restart", str(out / "checkpoint.h5"), "--out", str(out)])
+
+
+def _run(args, argv) -> int:
+    from psph.errors import CaseError, CheckpointError
+    from psph.interrupt import StopRequest
+
+    stop = StopRequest().install()   # from here on Ctrl-C and SIGTERM end a run cleanly
+    if args.threads is not None and args.threads < 1:
+        return _error(f"--threads: must be at least 1, got {args.threads} (or leave it out: cores / ranks on the "
+                      f"node)")
+    if args.out is not None and not args.out.strip():
+        return _error("--out: an empty path (give a folder for the output, or leave --out out for runs/CASE)")
     try:
         case, toml_text = load(args)
     except CaseError as exc:
@@ -181,48 +283,109 @@ def main(argv=None) -> int:
         return _error(f"the launcher started {launched} processes but MPI sees each as a lone rank: mpi4py is built "
                       f"against another MPI than the mpirun used (run the mpirun of the same MPI as mpi4py, e.g. "
                       f"the one in {Path(sys.executable).parent}, or rebuild mpi4py for the site's MPI)")
-    _set_threads(args.threads, comm)
-    out = Path(args.out or Path("runs") / case.case.name)
+    local = _ranks_on_node(comm)
+    _set_threads(args.threads, local)
+    out = Path(args.out) if args.out is not None else Path("runs") / case.case.name
     log = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
+    restart = args.restart is not None
+    problem = _agreed(_out_problem(out, args.overwrite, restart) if rank == 0 else None, comm)
+    if problem is not None:
+        return _error(problem)
     from psph.solid.config import SolidCase
 
-    if not _out_allowed(out, args, comm):
-        return EXIT_BAD_INPUT
     if isinstance(case, SolidCase):
-        if rank == 0:
-            _clear_earlier_run(out, args.restart is not None)
         return _run_structure(case, toml_text, out, args, comm, log)
+    from psph.config import inert_settings
     from psph.decomposition.slabs import DecompositionError
+    from psph.resources import check_fits
     from psph.simulation import Simulation
 
-    try:  # built first: slabs that cannot be cut or a bad checkpoint stop here, before --out is touched
-        sim = Simulation(case, toml_text, out, comm=comm, restart=args.restart, log=log)
-    except (CaseError, CheckpointError, DecompositionError) as exc:
-        return _error(str(exc)) if rank == 0 else EXIT_BAD_INPUT
-    if rank == 0:
-        _clear_earlier_run(out, args.restart is not None)
     try:
-        summary = sim.run(restarted=args.restart is not None)
+        fits = check_fits(case, ranks_on_node=local, ranks=comm.Get_size())
+    except CaseError as exc:
+        return _error(str(exc))
+    for note in inert_settings(case) + ([fits["warning"]] if fits["warning"] else []):
+        _warn(note)
+    try:  # built first: slabs that cannot be cut or a bad checkpoint stop here, before --out is touched
+        sim = Simulation(case, toml_text, out, comm=comm, restart=args.restart, log=log, stop_request=stop)
     except (CaseError, CheckpointError, DecompositionError) as exc:
-        return _error(str(exc)) if rank == 0 else EXIT_BAD_INPUT
+        return _error(str(exc))
+    with _holding(out, args, comm, log) as held:
+        if not held:
+            return EXIT_BAD_INPUT
+        try:
+            summary = sim.run(restarted=restart)
+        except (CaseError, CheckpointError, DecompositionError) as exc:
+            return _error(str(exc))
+    if summary["status"] == "interrupted":
+        if rank == 0:
+            print(f"psph: {summary['message']}; continue with: {_resume_command(argv, out, comm.Get_size())}", file=sys.stderr,
+                  flush=True)
+        return stop.exit_status
     if summary["status"] != "completed":
         return EXIT_DIVERGED
     return EXIT_OK
 
 
+class _holding:
+    """Rank 0 locks --out for the run (and clears an earlier run there); every rank learns whether it may go on."""
+
+    def __init__(self, out, args, comm, log):
+        self.out, self.args, self.comm, self.log = out, args, comm, log
+        self.lock = None
+
+    def __enter__(self) -> bool:
+        from psph.io.lock import OutputBusy, OutputLock
+
+        problem = None
+        if self.comm.Get_rank() == 0:
+            try:
+                self.lock = OutputLock(self.out).acquire()
+            except OutputBusy as exc:
+                problem = str(exc)
+            except OSError as exc:
+                problem = f"--out {self.out}: cannot create it ({exc.strerror}): give another --out"
+            else:
+                if self.lock.stale_message():
+                    _warn(self.lock.stale_message())
+                _clear_earlier_run(self.out, self.args.restart is not None)
+        problem = _agreed(problem, self.comm)
+        if problem is not None:
+            _error(problem)
+        return problem is None
+
+    def __exit__(self, *exc):
+        if self.lock is not None:
+            self.lock.release()
+        return False
+
+
 def _run_structure(case, toml_text, out, args, comm, log) -> int:
     """A structure-only case is small: rank 0 runs it, any other ranks wait for it."""
     if args.restart is not None:
-        return _error("structure-only cases run in seconds and do not restart; run the case again") \
-            if comm.Get_rank() == 0 else EXIT_BAD_INPUT
-    status = "completed"
+        return _error("structure-only cases run in seconds and do not restart; run the case again")
+    from psph.errors import CaseError
+
+    run, problem = None, None
     if comm.Get_rank() == 0:
         from psph.solid.run import SolidRun
 
-        if comm.Get_size() > 1:
-            log(f"psph: a structure-only case runs on rank 0; the other {comm.Get_size() - 1} rank(s) wait")
-        status = SolidRun(case, toml_text, out, log=log, n_ranks=comm.Get_size()).run()["status"]
-    status = comm.bcast(status, root=0)
+        try:  # built before --out is touched: a structure that cannot be built leaves the earlier output
+            run = SolidRun(case, toml_text, out, log=log, n_ranks=comm.Get_size())
+        except CaseError as exc:
+            problem = str(exc)
+    problem = _agreed(problem, comm)
+    if problem is not None:
+        return _error(problem)
+    status = "completed"
+    with _holding(out, args, comm, log) as held:
+        if not held:
+            return EXIT_BAD_INPUT
+        if run is not None:
+            if comm.Get_size() > 1:
+                log(f"psph: a structure-only case runs on rank 0; the other {comm.Get_size() - 1} rank(s) wait")
+            status = run.run()["status"]
+    status = _agreed(status, comm)
     return EXIT_OK if status == "completed" else EXIT_DIVERGED
 
 

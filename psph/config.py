@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, get_origin, get_type_hints
 
@@ -22,10 +23,11 @@ except ModuleNotFoundError:  # Python 3.10
 
 
 def _spec(default=dataclasses.MISSING, *, doc="", choices=None, positive=False, minimum=None,
-          maximum=None, length=None):
-    """A field with its validation rules kept next to its default."""
+          maximum=None, length=None, items="number", direction=False):
+    """A field with its validation rules kept next to its default. A list field's `items` are numbers, bools
+    or strs; a `direction` is a list of numbers that must not be all zero."""
     meta = dict(doc=doc, choices=choices, positive=positive, minimum=minimum, maximum=maximum,
-                length=length)
+                length=length, items=items, direction=direction)
     if isinstance(default, list):
         return field(default_factory=lambda d=tuple(default): d, metadata=meta)
     return field(default=default, metadata=meta)
@@ -47,7 +49,7 @@ class CaseInfo:
 class Domain:
     min: tuple = _spec(doc="lower corner of the domain, m")
     max: tuple = _spec(doc="upper corner of the domain, m")
-    periodic: tuple = _spec([], doc="per axis: true to wrap; empty means none")
+    periodic: tuple = _spec([], items="bool", doc="per axis: true to wrap; empty means none")
     slab_axis: int = _spec(-1, minimum=-1, maximum=2, doc="axis cut into slabs across MPI ranks (-1: the longest)")
 
 
@@ -82,8 +84,8 @@ class Wall:
     min: tuple = _spec(doc="inner lower corner (box) or block lower corner, m")
     max: tuple = _spec(doc="inner upper corner (box) or block upper corner, m")
     layers: int = _spec(3, minimum=1, doc="particle layers of a box wall")
-    open_sides: tuple = _spec([], doc="box sides without wall, e.g. ['+y']")
-    normal: tuple = _spec([], doc="block: unit normal of its fluid-facing face")
+    open_sides: tuple = _spec([], items="str", doc="box sides without wall, e.g. ['+y']")
+    normal: tuple = _spec([], direction=True, doc="block: unit normal of its fluid-facing face")
     velocity: tuple = _spec([], doc="constant wall velocity, m/s")
     amplitude: tuple = _spec([], doc="oscillation amplitude per axis, m: x = x0 + A sin(2 pi f t)")
     frequency: float = _spec(0.0, minimum=0.0, doc="oscillation frequency, Hz")
@@ -150,8 +152,9 @@ class RunOutput:
 @dataclass(frozen=True, kw_only=True)
 class Run(RunOutput):
     t_end: float = _spec(positive=True, doc="simulated end time, s")
-    checkpoint_interval: float = _spec(0.0, minimum=0.0, doc="wall seconds between checkpoints "
-                                                            "(0 = only at the end)")
+    checkpoint_interval: float = _spec(300.0, minimum=0.0, doc="wall seconds between checkpoints, each written "
+                                                              "atomically over the last (0 = only at the end "
+                                                              "or on a stop)")
     rebalance_threshold: float = _spec(0.1, positive=True, doc="MPI: re-cut the slabs when the busiest rank owns "
                                                                 "this fraction more work than the mean (boundary "
                                                                 "particles weigh 0.25)")
@@ -190,7 +193,8 @@ NESTED_LISTS = {(Fluid, "blocks"): Block}
 
 
 def _suggest(key, known):
-    near = difflib.get_close_matches(key, list(known), n=1)
+    known = [str(k) for k in known]
+    near = difflib.get_close_matches(str(key), known, n=1)
     return f"did you mean '{near[0]}'?" if near else "known keys: " + ", ".join(sorted(known))
 
 
@@ -213,12 +217,12 @@ def _check_value(path, value, hint, meta):
         if not isinstance(value, str):
             raise CaseError(path, f"expected a string, got {value!r}")
     elif origin is tuple:
-        if not isinstance(value, list):
-            raise CaseError(path, f"expected a list, got {value!r}")
-        value = tuple(value)
+        value = _check_list(path, value, meta)
     if meta.get("choices") and value not in meta["choices"]:
+        choices = [str(c) for c in meta["choices"]]
+        near = difflib.get_close_matches(str(value), choices, n=1)
         raise CaseError(path, f"{value!r} is not one of {', '.join(map(repr, meta['choices']))}",
-                        _suggest(str(value), map(str, meta["choices"])))
+                        f"did you mean {near[0]!r}?" if near else "")
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         if meta.get("positive") and not value > 0:
             raise CaseError(path, f"must be positive, got {value!r}")
@@ -229,6 +233,32 @@ def _check_value(path, value, hint, meta):
     if meta.get("length") and len(value) != meta["length"]:
         raise CaseError(path, f"expected {meta['length']} values, got {len(value)}")
     return value
+
+
+ITEM_KINDS = {"number": "numbers", "bool": "true/false values", "str": "strings"}
+
+
+def _is_item(x, kind) -> bool:
+    if kind == "bool":
+        return isinstance(x, bool)
+    if kind == "str":
+        return isinstance(x, str)
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _check_list(path, value, meta) -> tuple:
+    """A list of the field's item kind (finite numbers unless told otherwise); a direction is not all zeros."""
+    kind = meta.get("items", "number")
+    if not isinstance(value, list):
+        raise CaseError(path, f"expected a list of {ITEM_KINDS[kind]}, got {value!r}")
+    bad = [x for x in value if not _is_item(x, kind)]
+    if bad:
+        raise CaseError(path, f"expected a list of {'finite ' if kind == 'number' else ''}{ITEM_KINDS[kind]}, "
+                              f"got {bad[0]!r} in {value!r}")
+    if meta.get("direction") and value and not any(value):
+        raise CaseError(path, f"is a direction and cannot be all zeros, got {value!r}",
+                        "give a non-zero vector, e.g. [1.0, 0.0, 0.0]")
+    return tuple(value)
 
 
 def _build(cls, table, path):
@@ -278,9 +308,101 @@ def _overlap(a, b, dim):
     return all(a.min[k] < b.max[k] and b.min[k] < a.max[k] for k in range(dim))
 
 
+CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def check_case_name(name: str) -> None:
+    """A case name names the default output folder runs/NAME: a plain name, never a path."""
+    if not CASE_NAME.fullmatch(name) or len(name) > 100:
+        raise CaseError("case.name", f"{name!r} is not a plain name",
+                        "it names the folder runs/NAME: use letters, digits, '.', '_' and '-', with no '/' or leading '.'")
+
+
+def box_wall_extent(case: Case, wall: Wall) -> tuple[tuple, tuple]:
+    """The box a tank shell's particles fill: its inner box grown by the wall layers on each closed side."""
+    thick = wall_layers_for(case.h, case.numerics.dp, wall.layers) * case.numerics.dp
+    lo, hi = list(wall.min), list(wall.max)
+    for a in range(case.dim):
+        if f"-{'xyz'[a]}" not in wall.open_sides:
+            lo[a] -= thick
+        if f"+{'xyz'[a]}" not in wall.open_sides:
+            hi[a] += thick
+    return tuple(lo), tuple(hi)
+
+
+def _block_in_wall(case: Case, block: Block, wall: Wall) -> bool:
+    """Would fluid particles of the block lie among the wall's particles? A box wall's particles fill its
+    extent less the inner box; a part of the block deeper than a quarter spacing counts."""
+    tol = 0.25 * case.numerics.dp
+    if wall.type == "block":
+        lo, hi = wall.min, wall.max
+    else:
+        lo, hi = box_wall_extent(case, wall)
+    cut_lo = [max(block.min[a], lo[a]) for a in range(case.dim)]
+    cut_hi = [min(block.max[a], hi[a]) for a in range(case.dim)]
+    if any(cut_hi[a] - cut_lo[a] <= tol for a in range(case.dim)):
+        return False
+    if wall.type == "block":
+        return True
+    return any(cut_lo[a] < wall.min[a] - tol or cut_hi[a] > wall.max[a] + tol for a in range(case.dim))
+
+
+def _wall_region(case: Case, w: Wall) -> str:
+    if w.type == "block":
+        return "a wall block"
+    return f"a tank shell {wall_layers_for(case.h, case.numerics.dp, w.layers)} layers thick outside its min .. max"
+
+
+def _validate_walls_and_periodicity(case: Case, i: int, w: Wall) -> None:
+    path, dim = f"walls[{i}]", case.dim
+    lo, hi = (w.min, w.max) if w.type == "block" else box_wall_extent(case, w)
+    for a in range(dim):
+        axis = "xyz"[a]
+        if w.type == "box" and case.periodic[a]:
+            closed = [s for s in ("-" + axis, "+" + axis) if s not in w.open_sides]
+            if closed:
+                raise CaseError(path, f"its {' and '.join(closed)} side lies across the periodic {axis} axis "
+                                      f"(the flow wraps through it)", f"add {closed} to open_sides, or make "
+                                                                      f"domain.periodic false along {axis}")
+        if w.type == "block" and (lo[a] < case.domain.min[a] - 1e-12 or hi[a] > case.domain.max[a] + 1e-12):
+            raise CaseError(path, f"lies outside the domain along {axis}", "enlarge [domain] or move the wall")
+    for j, b in enumerate(case.fluid.blocks):
+        if _block_in_wall(case, b, w):
+            raise CaseError(f"fluid.blocks[{j}]", f"overlaps the particles of walls[{i}] "
+                                                  f"({_wall_region(case, w)}): particles would sit on each other",
+                            "keep fluid inside a tank's inner box (its min .. max) and out of wall blocks")
+
+
+def _validate_grid(case: Case) -> None:
+    """The neighbour grid the case implies: a supported cell_split, and a cell count that fits the keys."""
+    from psph.neighbours import max_cell_split
+
+    num = case.numerics
+    limit = max_cell_split(case.dim)
+    if num.cell_split > limit:
+        raise CaseError("numerics.cell_split", f"{num.cell_split} is more than the {limit} cells per support "
+                                               f"the {case.dim}D neighbour search supports", f"use 1 to {limit}")
+
+
+def _validate_hydrostatic(case: Case) -> None:
+    fl = case.fluid
+    if math.isnan(fl.free_surface_height) or not fl.hydrostatic_start or not case.fluid.blocks:
+        return
+    g = case.gravity
+    gmag = math.sqrt(sum(x * x for x in g))
+    up = [-x / gmag for x in g]
+    top = max(sum(u * (b.max[a] if u > 0 else b.min[a]) for a, u in enumerate(up)) for b in fl.blocks)
+    if fl.free_surface_height < top - 0.5 * case.numerics.dp:
+        raise CaseError("fluid.free_surface_height", f"{fl.free_surface_height:g} m is below the top of the fluid "
+                                                     f"({top:g} m along -gravity): the fluid above it would start "
+                                                     f"at zero pressure", f"set it to at least {top:g} m, or leave "
+                                                                          f"it out to start at the top of the fluid")
+
+
 def _validate(case: Case) -> None:
     """Checks that need more than one key: geometry, vectors, and stability of the chosen c0 and dt."""
     dim, num = case.dim, case.numerics
+    check_case_name(case.case.name)
     _check_box("domain", case.domain.min, case.domain.max, dim)
     if case.domain.periodic and len(case.domain.periodic) != dim:
         raise CaseError("domain.periodic", f"expected {dim} true/false values, got {list(case.domain.periodic)}")
@@ -315,7 +437,7 @@ def _validate(case: Case) -> None:
             if side not in [s + "xyz"[a] for a in range(dim) for s in "+-"]:
                 raise CaseError(f"{path}.open_sides", f"unknown side {side!r}", "use e.g. '+y' or '-x'")
         if w.type == "box":
-            thick = max(w.layers, math.ceil(2 * case.h / num.dp - 1e-9)) * num.dp
+            thick = wall_layers_for(case.h, num.dp, w.layers) * num.dp
             for a in range(dim):
                 for sign, inner, edge in ((-1, w.min[a], case.domain.min[a]), (+1, w.max[a], case.domain.max[a])):
                     side = ("-" if sign < 0 else "+") + "xyz"[a]
@@ -323,10 +445,16 @@ def _validate(case: Case) -> None:
                         raise CaseError(path, f"its {side} wall ({thick:.4g} m thick: a kernel support) reaches "
                                               f"beyond the domain", f"move domain.{'min' if sign < 0 else 'max'} "
                                               f"along {'xyz'[a]} to {inner + sign * (thick + num.dp):.4g} or beyond")
-        for j, b in enumerate(case.fluid.blocks):
-            if w.type == "block" and _overlap(w, b, dim):
-                raise CaseError(path, f"overlaps fluid.blocks[{j}]", "make the regions disjoint")
+        _validate_walls_and_periodicity(case, i, w)
+    _validate_hydrostatic(case)
+    _validate_grid(case)
     _validate_stability(case)
+
+
+def wall_layers_for(h: float, dp: float, layers: int) -> int:
+    """Layers of wall particles: enough to fill a kernel support 2h (round-off in 2h/dp not counted as a layer),
+    or more if the case asks for more."""
+    return max(layers, math.ceil(2 * h / dp - 1e-9))
 
 
 def expected_max_speed(case: Case) -> float:
@@ -378,8 +506,67 @@ def _validate_stability(case: Case) -> None:
     if num.sps and num.viscosity != "laminar":
         raise CaseError("numerics.sps", "SPS turbulence goes with laminar viscosity",
                         "set numerics.viscosity = 'laminar'")
+    if case.fluid.initial_flow == "taylor_green" and case.fluid.nu <= 0:
+        raise CaseError("fluid.nu", "the Taylor-Green field needs a positive kinematic viscosity (its Reynolds "
+                                    "number is U L / nu)", "set fluid.nu")
     if case.fluid.hydrostatic_start and not any(case.gravity):
         raise CaseError("fluid.hydrostatic_start", "needs gravity", "set fluid.gravity or drop hydrostatic_start")
+
+
+def _default(cls, name):
+    return next(f.default for f in dataclasses.fields(cls) if f.name == name)
+
+
+def inert_settings(case: Case) -> list[str]:
+    """Keys set away from their defaults that the rest of the case switches off: the run goes on, but the user
+    hears that the value is ignored (a typo in a model choice shows up here)."""
+    num, fl = case.numerics, case.fluid
+    notes = []
+
+    def unused(section, cls, key, value, why, fix):
+        if value != _default(cls, key):
+            notes.append(f"{section}.{key} = {value!r} has no effect {why} ({fix})")
+
+    uses_nu = num.viscosity == "laminar" or fl.initial_flow == "taylor_green" or case.case.validation in (
+        "poiseuille", "taylor_green")
+    if not uses_nu:
+        unused("fluid", Fluid, "nu", fl.nu, f"with numerics.viscosity = {num.viscosity!r}",
+               "set numerics.viscosity = 'laminar' to use it")
+    if num.viscosity != "artificial":
+        unused("numerics", Numerics, "alpha", num.alpha, f"with numerics.viscosity = {num.viscosity!r}",
+               "it is the artificial viscosity's coefficient")
+    if not num.sps:
+        for key in ("sps_cs", "sps_ci"):
+            unused("numerics", Numerics, key, getattr(num, key), "without numerics.sps", "set numerics.sps = true")
+    if num.shifting == "none":
+        for key in ("shifting_coef", "shifting_surface"):
+            unused("numerics", Numerics, key, getattr(num, key), "with numerics.shifting = 'none'",
+                   "choose 'fickian' or 'delta_plus'")
+    if num.density_diffusion == "none":
+        unused("numerics", Numerics, "delta", num.delta, "with numerics.density_diffusion = 'none'",
+               "choose 'molteni' or 'fourtakas'")
+    if num.integrator != "verlet":
+        unused("numerics", Numerics, "verlet_euler_every", num.verlet_euler_every,
+               f"with numerics.integrator = {num.integrator!r}", "it applies to 'verlet'")
+    if num.boundary != "mdbc" or not case.walls:
+        unused("numerics", Numerics, "no_slip", num.no_slip, "without mDBC walls", "set numerics.boundary = 'mdbc'")
+    if not num.no_slip:
+        unused("numerics", Numerics, "no_slip_rule", num.no_slip_rule, "without numerics.no_slip",
+               "set numerics.no_slip = true")
+    if not math.isnan(fl.free_surface_height) and not fl.hydrostatic_start:
+        notes.append(f"fluid.free_surface_height = {fl.free_surface_height!r} has no effect without "
+                     f"fluid.hydrostatic_start (set fluid.hydrostatic_start = true)")
+    for i, w in enumerate(case.walls):
+        if w.frequency and not w.amplitude:
+            notes.append(f"walls[{i}].frequency = {w.frequency!r} has no effect without an amplitude "
+                         f"(set walls[{i}].amplitude)")
+        if w.type == "block":
+            unused(f"walls[{i}]", Wall, "layers", w.layers, "on a block wall", "a block's size sets its layers")
+            if w.open_sides:
+                notes.append(f"walls[{i}].open_sides has no effect on a block wall (it applies to type = 'box')")
+        elif w.normal:
+            notes.append(f"walls[{i}].normal has no effect on a box wall (it applies to type = 'block')")
+    return notes
 
 
 def parse_case(doc: dict):

@@ -24,7 +24,7 @@ class StabilityGuard:
 
     def check(self, ps, step: int, t: float, dt: float) -> None:
         problem = self._local_problem(ps, dt)
-        problems = [problem] if self.dec.size == 1 else self.dec.comm.allgather(problem)
+        problems = self.dec.allgather(problem)
         problems = [p for p in problems if p]
         if problems:
             raise SimulationDiverged(f"step {step}, t = {t:.6g} s: {problems[0]}")

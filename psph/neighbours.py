@@ -18,6 +18,14 @@ from numba import njit, prange
 MAX_ROWS = 128  # rows of cells a support can touch: (2 * split + 1)^(dim - 1), split <= 5 in 3D
 
 
+def max_cell_split(dim: int) -> int:
+    """The largest numerics.cell_split whose (2 split + 1)^(dim - 1) rows fit the kernels' row buffer."""
+    split = 1
+    while (2 * (split + 1) + 1) ** (dim - 1) <= MAX_ROWS:
+        split += 1
+    return split
+
+
 @dataclass(frozen=True)
 class Grid:
     origin: np.ndarray  # (dim,) lower corner of cell (0, 0, 0)
@@ -32,9 +40,8 @@ class Grid:
         cell = support / split
         origin = lo - support - cell
         ncell = np.ceil((hi - origin + support + cell) / cell).astype(np.int64)
-        rows = (2 * split + 1) ** (len(lo) - 1)
-        if rows > MAX_ROWS:
-            raise ValueError(f"cell_split {split} gives {rows} rows per particle (at most {MAX_ROWS})")
+        if split > max_cell_split(len(lo)):
+            raise ValueError(f"cell_split {split} is above {max_cell_split(len(lo))} in {len(lo)}D")
         return cls(origin, cell, ncell, support)
 
     @property

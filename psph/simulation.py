@@ -34,12 +34,17 @@ BASE_COLUMNS = ("step", "time", "dt", "kinetic_energy", "mass", "max_speed", "rh
 # fields a checkpoint must hold beyond the always-present ones, by feature
 OPTIONAL_STATE = ("tau", "vel_prev", "rho_prev", "velv")
 REBALANCE_EVERY = 50  # steps between imbalance checks
+CHECKPOINT, LAST_GOOD = "checkpoint.h5", "last_good.h5"
+# fields a step leaves as they are (it may reorder or migrate them, so they are matched by id)
+STEADY_FIELDS = ("mass", "kind", "group", "pos_ref", "offset")
 
 
 class Simulation:
     def __init__(self, case: Case, case_toml: str, out_dir, comm=None, restart=None, log=None,
-                 stop_after_steps: int | None = None):
+                 stop_after_steps: int | None = None, stop_request=None, resume_hint: str = ""):
         self.case = case
+        self.stop_request = stop_request   # a psph.interrupt.StopRequest, or None: signals are not watched
+        self.resume_hint = resume_hint     # the command line that continues this run from its checkpoint
         self.case_toml = case_toml
         self.out = Path(out_dir)
         self.dec = make_decomposition(case, comm)
@@ -92,16 +97,19 @@ class Simulation:
     def _from_checkpoint(self, path) -> ParticleSet:
         fields, attrs = hdf5.read_checkpoint(path)
         expected = build_particles(self.case)
-        if len(expected) != len(fields["gid"]) or attrs.get("dim") != self.case.dim:
+        if len(expected) != len(fields["gid"]) or attrs["dim"] != self.case.dim:
             raise CaseError("--restart", f"checkpoint {path} holds {len(fields['gid'])} particles in "
-                                         f"{attrs.get('dim')}D, the case builds {len(expected)} in {self.case.dim}D",
+                                         f"{attrs['dim']}D, the case builds {len(expected)} in {self.case.dim}D",
                             "restart with the case (and --dp) the checkpoint was written with")
-        self.t = float(attrs["time"])
-        self.step_index = int(attrs["step"])
-        self.next_output = float(attrs["next_output"])
-        self.next_series = float(attrs["next_series"])
-        self.snap_index = int(attrs["snap_index"])
-        self.pvd_entries = [tuple(e) for e in json.loads(attrs.get("pvd", "[]"))]
+        self.ps = expected   # the fields a fresh start of this case would hold, to check the file against
+        self._add_state_fields()
+        hdf5.check_against(path, fields, expected.fields)
+        self.t = attrs["time"]
+        self.step_index = attrs["step"]
+        self.next_output = attrs["next_output"]
+        self.next_series = attrs["next_series"]
+        self.snap_index = attrs["snap_index"]
+        self.pvd_entries = [tuple(e) for e in attrs["pvd"]]
         self.ps = self._own_part(ParticleSet(fields))
         self._add_state_fields()
         return self.ps
@@ -117,6 +125,9 @@ class Simulation:
             return
         (self.out / "snapshots").mkdir(parents=True, exist_ok=True)
         self._log_fh = open(self.out / "log.txt", "a" if append else "w")
+        for folder in (self.out, self.out / "snapshots"):
+            for name in hdf5.remove_partial_writes(folder):
+                self.say(f"removed {name}, a file a killed run left half-written")
         cols = BASE_COLUMNS + tuple(c for c in self.observer.columns if c not in BASE_COLUMNS)
         if append:
             self._resume_series(cols)
@@ -183,12 +194,12 @@ class Simulation:
 
     def write_checkpoint(self):
         g = self.gathered()
-        if not self.root:
-            return
-        attrs = dict(time=self.t, step=self.step_index, dim=self.case.dim, case_name=self.case.case.name,
-                     next_output=self.next_output, next_series=self.next_series,
-                     snap_index=self.snap_index, pvd=json.dumps(self.pvd_entries))
-        hdf5.write_checkpoint(self.out / "checkpoint.h5", g, attrs, self.case_toml)
+        if self.root:
+            self._write_checkpoint_file(self.out / CHECKPOINT, g, self._counters())
+
+    def _write_checkpoint_file(self, path, fields, counters):
+        attrs = dict(counters, dim=self.case.dim, case_name=self.case.case.name, pvd=json.dumps(counters["pvd"]))
+        hdf5.write_checkpoint(path, fields, attrs, self.case_toml)
 
     # ---- the loop ------------------------------------------------------------------------
     def _done(self, start_step: int) -> bool:
@@ -224,7 +235,7 @@ class Simulation:
         steady = []  # wall seconds of each step's compute after the first, output and rebalancing left out
         try:
             while not self._done(start_step):
-                last_good = (self.t, self.step_index, {k: self.ps[k].copy() for k in ("pos", "vel", "rho", "gid")})
+                last_good = self._save_last_good()
                 step_t0 = time.perf_counter()
                 dt = self.integrator.step(self.ps, self.t, self.step_index)
                 self.t += dt
@@ -247,9 +258,15 @@ class Simulation:
                 if now - last_progress >= case.run.progress_interval:
                     self._progress(now - wall0, start_step, dt)
                     last_progress = now
-                if case.run.checkpoint_interval and now - last_checkpoint >= case.run.checkpoint_interval:
+                stop, checkpoint_due = self._loop_signals(now - last_checkpoint)
+                if stop:
+                    status = "interrupted"
+                    message = (f"stopped by {self.stop_request.name} at step {self.step_index}, "
+                               f"t = {self.t:.6g} s")
+                    break
+                if checkpoint_due:
                     self.write_checkpoint()
-                    last_checkpoint = now
+                    last_checkpoint = time.perf_counter()
         except SimulationDiverged as exc:
             status, message = "diverged", str(exc)
             self.say(f"stopped: {exc}")
@@ -258,28 +275,52 @@ class Simulation:
         wall = time.perf_counter() - wall0
         if status == "completed":
             self.write_snapshot()
+        if status != "diverged":
             self.write_checkpoint()
+        if status == "completed":
             self.pairs_sampled.append(self._pair_count())
         summary = self._summary(status, message, wall, start_step, float(np.median(steady)) if steady else None)
         if self.root:
             write_summary(self.out, summary)
             self.series.close()
-            self.say(f"{status}: {self.step_index - start_step} steps to t = {self.t:.6g} s in {wall:.1f} s "
-                     f"({summary['particle_steps_per_second']:.3g} particle-steps/s); output in {self.out}")
+            if status == "interrupted":
+                self.say(f"interrupted: {message}; checkpoint written to {self.out / 'checkpoint.h5'}")
+            else:
+                self.say(f"{status}: {self.step_index - start_step} steps to t = {self.t:.6g} s in {wall:.1f} s "
+                         f"({summary['particle_steps_per_second']:.3g} particle-steps/s); output in {self.out}")
         return summary
 
+    def _loop_signals(self, since_checkpoint: float) -> tuple[bool, bool]:
+        """(stop, checkpoint now), the same on every rank: a signal on any rank stops them all, and rank 0's
+        clock decides the wall-time checkpoints (each rank's own clock could split them over a collective)."""
+        stop = self.dec.any(self.stop_request is not None and self.stop_request.requested)
+        interval = self.case.run.checkpoint_interval
+        due = self.dec.bcast(bool(interval) and since_checkpoint >= interval) if interval else False
+        return stop, due
+
+    def _counters(self) -> dict:
+        """Where a run stands, beyond the particles: what a checkpoint needs to continue it."""
+        return dict(time=self.t, step=self.step_index, next_output=self.next_output, next_series=self.next_series,
+                    snap_index=self.snap_index, pvd=list(self.pvd_entries))
+
+    def _save_last_good(self):
+        """The state before a step, for a checkpoint should the step diverge. Only the fields a step changes
+        are copied; the others (mass, kind, wall reference positions, offsets) are taken by id from the state
+        after the step when needed."""
+        return self._counters(), {k: v.copy() for k, v in self.ps.fields.items() if k not in STEADY_FIELDS}
+
     def _write_last_good(self, last_good):
-        t, step, saved = last_good
-        cur = {k: self.ps[k] for k in ("mass", "kind")}
-        cur["gid"] = self.ps["gid"]
-        g_saved = self.dec.gather(saved)
-        g_cur = self.dec.gather(cur)
-        self.t, self.step_index = t, step
+        counters, saved = last_good
+        steady = {k: v for k, v in self.ps.fields.items() if k in STEADY_FIELDS}
+        steady["gid"] = self.ps["gid"]
+        g_saved, g_steady = self.dec.gather(saved), self.dec.gather(steady)
         if self.root:
             fields = hdf5.ordered_by_id(g_saved)
-            fields.update({k: v for k, v in hdf5.ordered_by_id(g_cur).items() if k != "gid"})
-            self.write_snapshot(name="last_good", fields=fields)
-            self.say(f"last good state (step {step}, t = {t:.6g} s) kept in {self.out / 'snapshots' / 'last_good.h5'}")
+            fields.update({k: v for k, v in hdf5.ordered_by_id(g_steady).items() if k != "gid"})
+            path = self.out / LAST_GOOD
+            self._write_checkpoint_file(path, fields, counters)
+            self.say(f"last good state (step {counters['step']}, t = {counters['time']:.6g} s) kept in {path}: "
+                     f"a checkpoint, for --restart (e.g. with a smaller numerics.cfl)")
 
     def _own_part(self, full: ParticleSet) -> ParticleSet:
         """This rank's slab of a set every rank holds in full, the slabs cut by pair-kernel work."""

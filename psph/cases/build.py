@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from psph.config import Case, Wall
+from psph.config import Case, Wall, wall_layers_for
 from psph.particles import ParticleSet
 from psph.physics.eos import density_from_pressure
 from psph.validation.references import LATTICE_PHASE, taylor_green_pressure, taylor_green_velocity
@@ -15,30 +15,63 @@ FLUID, BOUNDARY = 0, 1
 JITTER_SEED = 20261214   # a disordered start is the same on every run and rank
 
 
+def _points_along(lo: float, hi: float, dp: float) -> int:
+    return max(int(round((hi - lo) / dp)), 1)
+
+
 def lattice(lo, hi, dp) -> np.ndarray:
     """Points lo + (i + 1/2) dp filling [lo, hi) on every axis."""
-    axes = [lo[a] + (np.arange(max(int(round((hi[a] - lo[a]) / dp)), 1)) + 0.5) * dp for a in range(len(lo))]
+    axes = [lo[a] + (np.arange(_points_along(lo[a], hi[a], dp)) + 0.5) * dp for a in range(len(lo))]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel() for m in mesh], axis=1)
 
 
 def wall_layers(case: Case, wall: Wall) -> int:
     """Enough layers to fill a kernel support (2h), unless the case asks for more."""
-    return max(wall.layers, int(math.ceil(2 * case.h / case.numerics.dp)))
+    return wall_layers_for(case.h, case.numerics.dp, wall.layers)
 
 
-def box_wall(case: Case, wall: Wall):
-    """A tank shell around [min, max]; returns positions and mDBC offsets (mirror across the inner box)."""
-    dp, dim = case.numerics.dp, case.dim
-    n = wall_layers(case, wall)
+def _box_extent(case: Case, wall: Wall):
+    """The lattice box of a tank shell: its inner box grown by the wall layers on every closed side."""
+    n, dp = wall_layers(case, wall), case.numerics.dp
     lo, hi = np.array(wall.min, float), np.array(wall.max, float)
     ext_lo, ext_hi = lo.copy(), hi.copy()
-    for a in range(dim):
+    for a in range(case.dim):
         if f"-{'xyz'[a]}" not in wall.open_sides:
             ext_lo[a] -= n * dp
         if f"+{'xyz'[a]}" not in wall.open_sides:
             ext_hi[a] += n * dp
-    pts = lattice(ext_lo, ext_hi, dp)
+    return lo, hi, ext_lo, ext_hi
+
+
+def count_particles(case: Case) -> int:
+    """The number of particles build_particles makes, counted from the lattice without building it (for the
+    memory check before a build)."""
+    dp = case.numerics.dp
+    total = 0
+    for b in case.fluid.blocks:
+        total += math.prod(_points_along(b.min[a], b.max[a], dp) for a in range(case.dim))
+    for w in case.walls:
+        if w.type == "block":
+            total += math.prod(_points_along(w.min[a], w.max[a], dp) for a in range(case.dim))
+            continue
+        lo, hi, ext_lo, ext_hi = _box_extent(case, w)
+        outer, inner = 1, 1
+        for a in range(case.dim):
+            n = _points_along(ext_lo[a], ext_hi[a], dp)
+            outer *= n
+            # lattice points strictly inside (lo, hi) along this axis, as box_wall's test selects them
+            first = math.floor((lo[a] - ext_lo[a]) / dp - 0.5) + 1
+            last = math.ceil((hi[a] - ext_lo[a]) / dp - 0.5) - 1
+            inner *= max(min(last, n - 1) - max(first, 0) + 1, 0)
+        total += outer - inner
+    return total
+
+
+def box_wall(case: Case, wall: Wall):
+    """A tank shell around [min, max]; returns positions and mDBC offsets (mirror across the inner box)."""
+    lo, hi, ext_lo, ext_hi = _box_extent(case, wall)
+    pts = lattice(ext_lo, ext_hi, case.numerics.dp)
     inside = np.all((pts > lo) & (pts < hi), axis=1)
     pts = pts[~inside]
     closest = np.clip(pts, lo, hi)

@@ -326,6 +326,18 @@ class Decomposition:
             return None
         return {k: np.concatenate([p[k] for p in parts]) for k in fields}
 
+    def allgather(self, x) -> list:
+        """Every rank's x, in rank order, on every rank."""
+        return [x] if self.size == 1 else self.comm.allgather(x)
+
+    def bcast(self, x):
+        """Rank 0's x on every rank."""
+        return x if self.size == 1 else self.comm.bcast(x, root=0)
+
+    def any(self, flag: bool) -> bool:
+        """True on every rank when it is true on any."""
+        return bool(flag) if self.size == 1 else bool(self.comm.allreduce(int(bool(flag)), op=_mpi().MAX))
+
     def min(self, x):
         return x if self.size == 1 else self.comm.allreduce(x, op=_mpi().MIN)
 

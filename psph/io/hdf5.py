@@ -1,17 +1,21 @@
 """HDF5 snapshots and restart checkpoints (h5py).
 
-Schema (both kinds of file): attributes `time`, `step`, `dim`, `case_name`, `psph_version`; group
-`particles` with one dataset per field, one row per particle, rows ordered by global id `id`:
-  id (int64), pos (n, dim) m, vel (n, dim) m/s, rho kg/m^3, mass kg, kind (0 fluid, 1 wall), and in
-  snapshots pressure (Pa). A checkpoint holds every field of the run state (also the wall
-  reference positions, mDBC offsets, SPS stresses, Verlet history) plus `case_toml` and the time
-  step counters, so a restart continues bit for bit.
+Schema (both kinds of file): attributes `time`, `step`, `dim`, `case_name`, `psph_version`; one dataset per
+field, one row per particle, rows ordered by global id `id`:
+  id (int64), pos (n, dim) m, vel (n, dim) m/s, rho kg/m^3, mass kg, kind (0 fluid, 1 wall).
+Snapshots keep them in the group `particles`, with pressure (Pa) added. Checkpoints keep them in the group
+`state`, with every other field of the run state (wall reference positions, mDBC offsets, SPS stresses,
+Verlet history), plus the attributes `case_toml`, `next_output`, `next_series`, `snap_index` and `pvd`, so
+that a restart continues bit for bit.
 Files are written to a temporary name and renamed, so a crash never leaves a half-written file.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import os
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -20,13 +24,38 @@ from psph import __version__
 from psph.errors import CheckpointError
 
 SNAPSHOT_FIELDS = ("pos", "vel", "rho", "mass", "kind")
+KINDS = (0, 1)   # fluid, wall
+# checkpoint attributes: name -> (type, check, what it must be)
+CHECKPOINT_ATTRS = {
+    "time": (float, lambda v: math.isfinite(v) and v >= 0, "a finite time >= 0"),
+    "step": (int, lambda v: v >= 0, "a step count >= 0"),
+    "dim": (int, lambda v: v in (2, 3), "2 or 3"),
+    "next_output": (float, math.isfinite, "a finite time"),
+    "next_series": (float, math.isfinite, "a finite time"),
+    "snap_index": (int, lambda v: v >= 0, "a snapshot count >= 0"),
+}
+TMP_MARK = ".tmp"
 
 
 def _write_atomic(path, fill):
-    tmp = f"{path}.tmp{os.getpid()}"
-    with h5py.File(tmp, "w") as f:
-        fill(f)
-    os.replace(tmp, path)
+    tmp = f"{path}{TMP_MARK}{os.getpid()}"
+    try:
+        with h5py.File(tmp, "w") as f:
+            fill(f)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def remove_partial_writes(folder) -> list[str]:
+    """Temporary files a killed run left half-written beside its output (the files they were to replace are
+    intact: every write goes to a temporary name first)."""
+    gone = []
+    for p in Path(folder).glob(f"*.h5{TMP_MARK}*"):
+        p.unlink(missing_ok=True)
+        gone.append(p.name)
+    return gone
 
 
 def write_snapshot(path, fields: dict, attrs: dict, extra: dict | None = None) -> None:
@@ -52,7 +81,7 @@ def write_checkpoint(path, fields: dict, attrs: dict, case_toml: str) -> None:
         f.attrs["case_toml"] = case_toml
         g = f.create_group("state")
         for k, v in fields.items():
-            g[k] = v
+            g["id" if k == "gid" else k] = v
     _write_atomic(path, fill)
 
 
@@ -64,17 +93,105 @@ def read_checkpoint(path) -> tuple[dict, dict]:
         with h5py.File(path, "r") as f:
             if "state" not in f or "time" not in f.attrs or "case_toml" not in f.attrs:
                 raise CheckpointError(f"{path} is not a psph checkpoint (no state group or attributes)")
-            fields = {k: f["state"][k][()] for k in f["state"]}
+            state = f["state"]
+            if not isinstance(state, h5py.Group) or any(not isinstance(state[k], h5py.Dataset) for k in state):
+                raise CheckpointError(f"{path}: its state group holds something other than datasets "
+                                      "(corrupt checkpoint; use an earlier one)")
+            fields = {("gid" if k == "id" else k): state[k][()] for k in state}   # `gid`: files before 0.1.1
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
     except CheckpointError:
         raise
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, KeyError, ValueError, TypeError) as exc:
         raise CheckpointError(f"cannot read checkpoint {path}: {exc} (the file is corrupt or truncated; "
                               "use an earlier checkpoint)") from None
-    lengths = {len(v) for v in fields.values()}
-    if len(lengths) != 1 or "gid" not in fields:
-        raise CheckpointError(f"{path}: datasets of unequal length or no ids (corrupt checkpoint)")
+    _check_attrs(path, attrs)
+    _check_fields(path, fields, attrs["dim"])
     return fields, attrs
+
+
+def _check_attrs(path, attrs: dict) -> None:
+    """The counters a restart continues from, present and sane; `pvd` a JSON list of [time, file] pairs."""
+    for name, (kind, ok, what) in CHECKPOINT_ATTRS.items():
+        if name not in attrs:
+            raise CheckpointError(f"{path}: attribute '{name}' is missing (corrupt checkpoint; use an earlier one)")
+        v = attrs[name]
+        if isinstance(v, np.ndarray) and v.shape == ():
+            v = v[()]
+        numeric = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+        if not numeric or not math.isfinite(float(v)) or (kind is int and float(v) != int(v)) or not ok(kind(v)):
+            raise CheckpointError(f"{path}: attribute '{name}' is {v!r}, not {what} (corrupt checkpoint; "
+                                  "use an earlier one)")
+        attrs[name] = kind(v)
+    if not isinstance(attrs.get("case_toml"), str):
+        raise CheckpointError(f"{path}: attribute 'case_toml' is not text (corrupt checkpoint; use an earlier one)")
+    try:
+        pvd = json.loads(attrs.get("pvd", "[]"))
+        if not isinstance(pvd, list) or not all(isinstance(e, list) and len(e) == 2 and isinstance(e[1], str)
+                                                for e in pvd):
+            raise ValueError("not a list of [time, file] pairs")
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"{path}: attribute 'pvd' is not a JSON list of [time, file] pairs ({exc}; "
+                              "corrupt checkpoint, use an earlier one)") from None
+    attrs["pvd"] = pvd
+
+
+def _check_fields(path, fields: dict, dim: int) -> None:
+    """One row per particle in every dataset, the ids unique, the kinds known, every number finite."""
+    for name in ("gid",) + SNAPSHOT_FIELDS:
+        if name not in fields:
+            raise CheckpointError(f"{path}: dataset '{'id' if name == 'gid' else name}' is missing "
+                                  "(corrupt checkpoint; use an earlier one)")
+    n = len(fields["gid"])
+    for name, v in fields.items():
+        label = "id" if name == "gid" else name
+        if v.ndim == 0 or len(v) != n:
+            raise CheckpointError(f"{path}: dataset '{label}' has {v.shape[0] if v.ndim else 0} rows, the ids {n} "
+                                  "(corrupt checkpoint; use an earlier one)")
+        if v.dtype.kind not in "biuf":
+            raise CheckpointError(f"{path}: dataset '{label}' holds {v.dtype} values, not numbers (corrupt "
+                                  "checkpoint)")
+        if v.dtype.kind == "f" and not np.isfinite(v).all():
+            row = int(np.flatnonzero(~np.isfinite(v.reshape(n, -1)).all(axis=1))[0])
+            raise CheckpointError(f"{path}: dataset '{label}' holds NaN or infinite values (first in row {row}, "
+                                  f"particle {int(fields['gid'][row])}); restart from an earlier checkpoint")
+    for name in ("pos", "vel"):
+        if fields[name].shape[1:] != (dim,):
+            raise CheckpointError(f"{path}: dataset '{name}' has {fields[name].shape[1:]} columns per row, "
+                                  f"the {dim}D case {dim} (corrupt checkpoint)")
+    for name in ("rho", "mass", "kind", "gid"):
+        if fields[name].ndim != 1:
+            raise CheckpointError(f"{path}: dataset '{'id' if name == 'gid' else name}' has "
+                                  f"{fields[name].shape[1:]} columns per row, not one value (corrupt checkpoint)")
+    if fields["gid"].dtype.kind not in "iu" or fields["kind"].dtype.kind not in "iu":
+        raise CheckpointError(f"{path}: ids and kinds must be whole numbers (corrupt checkpoint)")
+    ids = np.sort(fields["gid"])
+    dup = np.flatnonzero(ids[1:] == ids[:-1])
+    if len(dup):
+        raise CheckpointError(f"{path}: particle id {int(ids[dup[0]])} appears more than once (corrupt checkpoint)")
+    unknown = ~np.isin(fields["kind"], KINDS)
+    if unknown.any():
+        i = int(np.flatnonzero(unknown)[0])
+        raise CheckpointError(f"{path}: particle {int(fields['gid'][i])} has kind {int(fields['kind'][i])}, not one "
+                              f"of {list(KINDS)} (fluid, wall) (corrupt checkpoint)")
+    if not (fields["rho"] > 0).all() or not (fields["mass"] > 0).all():
+        raise CheckpointError(f"{path}: a density or mass is not positive (corrupt checkpoint)")
+
+
+def check_against(path, fields: dict, expected: dict) -> None:
+    """The checkpoint holds the particles and fields the case builds: the same ids, every field the case
+    needs with the same columns (fields the case does not use are reported, so a wrong case is found)."""
+    if len(fields["gid"]) != len(expected["gid"]) or not np.array_equal(np.sort(fields["gid"]),
+                                                                       np.sort(expected["gid"])):
+        raise CheckpointError(f"checkpoint {path} holds {len(fields['gid'])} particles, the case builds "
+                              f"{len(expected['gid'])} (with other ids): restart with the case (and --dp, --set) "
+                              "the checkpoint was written with")
+    for name, v in expected.items():
+        if name not in fields:
+            raise CheckpointError(f"checkpoint {path} has no dataset '{name}', which the case needs: restart "
+                                  "with the case (and --set) the checkpoint was written with")
+        if fields[name].shape[1:] != v.shape[1:]:
+            raise CheckpointError(f"checkpoint {path}: dataset '{name}' has {fields[name].shape[1:]} columns, the "
+                                  f"case needs {v.shape[1:]}: restart with the case the checkpoint was written with")
 
 
 def ordered_by_id(fields: dict) -> dict:

@@ -10,9 +10,27 @@ import numpy as np
 
 
 def write_summary(out_dir, summary: dict) -> None:
+    """Strict JSON: a NaN or infinite figure (a metric that could not be computed) is written as null."""
     tmp = out_dir / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, default=_json_default))
+    tmp.write_text(json.dumps(strict_json(summary), indent=2, allow_nan=False))
     os.replace(tmp, out_dir / "summary.json")
+
+
+def strict_json(o):
+    """o with numpy scalars and arrays as plain numbers and lists, and non-finite floats as None."""
+    if isinstance(o, dict):
+        return {str(k): strict_json(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple, np.ndarray)):
+        return [strict_json(v) for v in o]
+    if isinstance(o, (bool, np.bool_)):
+        return bool(o)
+    if isinstance(o, (int, np.integer)):
+        return int(o)
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    if o is None or isinstance(o, str):
+        return o
+    return str(o)
 
 
 def hms(seconds: float) -> str:
@@ -21,11 +39,3 @@ def hms(seconds: float) -> str:
         return "--:--:--"
     s = int(seconds)
     return f"{s // 3600:02d}:{s % 3600 // 60:02d}:{s % 60:02d}"
-
-
-def _json_default(o):
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.floating,)):
-        return float(o)
-    return str(o)

@@ -106,7 +106,7 @@ class Flapping:
     mean_angle_deg: float = _spec(0.0, minimum=-90.0, maximum=90.0, doc="degrees")
     angle_of_attack_deg: float = _spec(15.0, minimum=-90.0, maximum=90.0, doc="pitch about the span axis, degrees")
     phase_deg: float = _spec(0.0, doc="degrees")
-    stroke_axis: tuple = _spec([1.0, 0.0, 0.0], length=3, doc="the flap rotates about this axis (wing frame)")
+    stroke_axis: tuple = _spec([1.0, 0.0, 0.0], length=3, direction=True, doc="the flap rotates about this axis (wing frame)")
     pivot: tuple = _spec([0.0, 0.0, 0.0], length=3, doc="a point of the stroke axis, m")
 
 

@@ -160,7 +160,7 @@ def test_short_run_checkpoint(short_run):
     with h5py.File(out / "checkpoint.h5", "r") as f:
         assert int(f.attrs["step"]) == 5
         assert "case_toml" in f.attrs
-        assert "gid" in f["state"]
+        assert "id" in f["state"]   # the same name as in snapshots
 
 
 # ---- restart --------------------------------------------------------------------------------

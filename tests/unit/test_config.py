@@ -258,12 +258,25 @@ def test_fluid_block_outside_domain(lo, hi, axis):
     (("fluid", "gravity"), [-9.81], "fluid.gravity"),
     (("domain", "min"), [-0.3, -0.3, -0.3], "domain.min"),
     (("fluid", "blocks", 0, "velocity"), [1.0], "fluid.blocks[0].velocity"),
-    (("fluid", "gravity"), [0.0, "down"], "fluid.gravity"),
-], ids=["gravity-3-in-2d", "gravity-1-in-2d", "domain-3-in-2d", "velocity-1-in-2d", "gravity-string"])
+], ids=["gravity-3-in-2d", "gravity-1-in-2d", "domain-3-in-2d", "velocity-1-in-2d"])
 def test_vector_of_wrong_length(path, value, key):
     msg = str(rejected(edited(_set(path, value))))
     assert key in msg
     assert "expected 2 finite numbers" in msg
+
+
+@pytest.mark.parametrize("path, value, fragment", [
+    (("fluid", "gravity"), [0.0, "down"], "expected a list of finite numbers, got 'down'"),
+    (("domain", "min"), [0.0, [1.0]], "expected a list of finite numbers, got [1.0]"),
+    (("domain", "periodic"), [1, 0], "expected a list of true/false values, got 1"),
+    (("walls", 0, "open_sides"), [1], "expected a list of strings, got 1"),
+    (("fluid", "gravity"), "down", "expected a list of numbers, got 'down'"),
+], ids=["number-list-with-text", "number-list-with-list", "bool-list-with-number", "str-list-with-number",
+        "text-for-list"])
+def test_list_items_of_the_wrong_kind(path, value, fragment):
+    msg = str(rejected(edited(_set(path, value))))
+    assert ".".join(str(p) for p in path if not isinstance(p, int)).split(".")[-1] in msg
+    assert fragment in msg
 
 
 def test_gravity_of_length_two_in_3d_is_rejected():

@@ -68,18 +68,26 @@ def test_diverging_run_stops_with_diagnosis_and_keeps_last_good(tmp_path):
     """A Courant number of 1 without viscosity or density diffusion blows the dam break up within a
     hundred steps: exit 3, a diagnosis naming the step and particle, and the last good state kept."""
     out = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "psph", "dam-break-2d", "--steps", "400", "--out", str(out), "--quiet",
-                        "--set", "numerics.cfl=1.0", "--set", "numerics.viscosity=none",
-                        "--set", "numerics.density_diffusion=none", "--set", "run.vtu=false"],
-                       capture_output=True, text=True, timeout=300)
+    args = [sys.executable, "-m", "psph", "dam-break-2d", "--steps", "400", "--out", str(out), "--quiet",
+            "--set", "numerics.cfl=1.0", "--set", "numerics.viscosity=none",
+            "--set", "numerics.density_diffusion=none", "--set", "run.vtu=false"]
+    r = subprocess.run(args, capture_output=True, text=True, timeout=300)
     assert r.returncode == 3, r.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "diverged"
     assert "density_band" in summary["message"] and "step" in summary["message"]
-    with h5py.File(out / "snapshots" / "last_good.h5") as f:
-        rho = f["particles/rho"][()]
-        kind = f["particles/kind"][()]
-        assert f.attrs["step"] < 400
+    with h5py.File(out / "last_good.h5") as f:
+        rho = f["state/rho"][()]
+        kind = f["state/kind"][()]
+        step = f.attrs["step"]
+        assert step < 400
     fluid = rho[kind == 0] / 1000.0
     assert np.all((fluid >= 0.8) & (fluid <= 1.25))  # the kept state is the last one inside the band
     assert (out / "snapshots" / "snap_00000.h5").exists()  # earlier output kept
+    # the last good state is a checkpoint: restarted with the same settings, the run diverges again at the same
+    # step with the same diagnosis (a user would restart it with a gentler numerics.cfl)
+    r = subprocess.run(args + ["--restart", str(out / "last_good.h5")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 3, r.stderr
+    again = json.loads((out / "summary.json").read_text())
+    assert again["status"] == "diverged" and again["message"] == summary["message"]
+    assert again["steps"] == 1 and again["total_steps"] == step + 1
