@@ -46,13 +46,18 @@ def _parser() -> argparse.ArgumentParser:
 def _error(msg: str, code: int = EXIT_BAD_INPUT) -> int:
     """One line on stderr, from rank 0 alone (every rank finds the same bad input; one says so)."""
     if _launcher_rank() == 0:
-        print(f"psph: error: {msg}", file=sys.stderr, flush=True)
+        print(f"psph: error: {_one_line(msg)}", file=sys.stderr, flush=True)
     return code
+
+
+def _one_line(msg: str) -> str:
+    """A message from a library may hold line breaks: the error stays one line."""
+    return " ".join(str(msg).split())
 
 
 def _warn(msg: str) -> None:
     if _launcher_rank() == 0:
-        print(f"psph: warning: {msg}", file=sys.stderr, flush=True)
+        print(f"psph: warning: {_one_line(msg)}", file=sys.stderr, flush=True)
 
 
 def _launcher_rank() -> int:
@@ -263,10 +268,18 @@ def _resume_command(argv, out: Path, ranks: int) -> str:
 
 
 def _run(args, argv) -> int:
-    from psph.errors import CaseError, CheckpointError
     from psph.interrupt import StopRequest
 
     stop = StopRequest().install()   # from here on Ctrl-C and SIGTERM end a run cleanly
+    try:
+        return _run_case(args, argv, stop)
+    finally:
+        stop.restore()
+
+
+def _run_case(args, argv, stop) -> int:
+    from psph.errors import CaseError, CheckpointError
+
     if args.threads is not None and args.threads < 1:
         return _error(f"--threads: must be at least 1, got {args.threads} (or leave it out: cores / ranks on the "
                       f"node)")

@@ -436,6 +436,7 @@ def _validate(case: Case) -> None:
         for side in w.open_sides:
             if side not in [s + "xyz"[a] for a in range(dim) for s in "+-"]:
                 raise CaseError(f"{path}.open_sides", f"unknown side {side!r}", "use e.g. '+y' or '-x'")
+        _validate_walls_and_periodicity(case, i, w)
         if w.type == "box":
             thick = wall_layers_for(case.h, num.dp, w.layers) * num.dp
             for a in range(dim):
@@ -445,7 +446,6 @@ def _validate(case: Case) -> None:
                         raise CaseError(path, f"its {side} wall ({thick:.4g} m thick: a kernel support) reaches "
                                               f"beyond the domain", f"move domain.{'min' if sign < 0 else 'max'} "
                                               f"along {'xyz'[a]} to {inner + sign * (thick + num.dp):.4g} or beyond")
-        _validate_walls_and_periodicity(case, i, w)
     _validate_hydrostatic(case)
     _validate_grid(case)
     _validate_stability(case)

@@ -89,6 +89,8 @@ def read_checkpoint(path) -> tuple[dict, dict]:
     """Returns (fields, attrs); raises CheckpointError naming what is wrong with the file."""
     if not os.path.exists(path):
         raise CheckpointError(f"checkpoint {path} does not exist (give the path of a checkpoint.h5 from a run)")
+    if os.path.isdir(path):
+        raise CheckpointError(f"checkpoint {path} is a directory (give the path of the checkpoint.h5 in it)")
     try:
         with h5py.File(path, "r") as f:
             if "state" not in f or "time" not in f.attrs or "case_toml" not in f.attrs:
@@ -102,7 +104,8 @@ def read_checkpoint(path) -> tuple[dict, dict]:
     except CheckpointError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:
-        raise CheckpointError(f"cannot read checkpoint {path}: {exc} (the file is corrupt or truncated; "
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:160]   # HDF5's messages run on
+        raise CheckpointError(f"cannot read checkpoint {path}: {reason} (the file is corrupt or truncated; "
                               "use an earlier checkpoint)") from None
     _check_attrs(path, attrs)
     _check_fields(path, fields, attrs["dim"])

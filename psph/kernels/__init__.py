@@ -75,3 +75,4 @@ def kernel_functions(float_type=np.float64):
 
 
 kernel_w, kernel_f = kernel_functions(np.float64)
+kernel_w32, kernel_f32 = kernel_functions(np.float32)

@@ -27,7 +27,7 @@ from numba import carray, njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from psph.kernels import kernel_functions
+from psph.kernels import kernel_f, kernel_f32
 from psph.neighbours import MAX_ROWS, neighbour_rows
 
 # switches
@@ -206,7 +206,9 @@ def rates_kernel(sw: Switches):
     # float32 sums each lane's candidates in that lane (vectorised) and then the lanes in order; float64
     # sums the candidates one by one, which is faster there: its 8 lanes of partial sums take 2 registers each
     per_lane = sw.float32
-    kernel_f = kernel_functions(F)[1]
+    # the kernel gradient of that float type is a module global, never a captured variable: numba keys its disk
+    # cache on the pickled captures, and a captured dispatcher pickles differently in every process (so the
+    # kernel was compiled anew on every run)
 
     @njit(parallel=True, cache=True, error_model="numpy")
     def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, origin, cell, ncell, cell_start, prm,
@@ -272,7 +274,8 @@ def rates_kernel(sw: Switches):
                                 in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
                                 keep = in_row & (r2 < s2) & (kind[j] == FLUID)
                                 any_keep |= keep
-                                f = kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h)
+                                f = (kernel_f32(kern, np.sqrt(r2) * inv_h, a_d, h) if per_lane
+                                     else kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h))
                                 dvx = u0 - V[0, j]
                                 dvy = v0 - V[1, j]
                                 dvz = w0 - V[2, j] if three else zero
@@ -318,7 +321,8 @@ def rates_kernel(sw: Switches):
                             dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
                             in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
                             keep = in_row & (r2 < s2) & (r2 != zero)
-                            f = kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h)
+                            f = (kernel_f32(kern, np.sqrt(r2) * inv_h, a_d, h) if per_lane
+                                 else kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h))
                             fx = f * dx
                             fy = f * dy
                             fz = f * dz

@@ -58,6 +58,22 @@ def case_with(tmp_path, name, old, new) -> Path:
     return path
 
 
+WALL_BLOCK_IN_THE_COLUMN = """
+[[walls]]
+type = "block"
+min = [0.2, 0.2]
+max = [0.4, 0.4]
+normal = [1.0, 0.0]
+"""
+
+
+def case_plus(tmp_path, name, extra: str) -> Path:
+    """A built-in case file with tables added at its end."""
+    path = tmp_path / f"extended-{name}.toml"
+    path.write_text(builtin_cases()[name].read_text() + extra)
+    return path
+
+
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory) -> Path:
     """A real checkpoint: hydrostatic-2d after 2 steps."""
@@ -131,6 +147,46 @@ CASES = {
                              ["wing.mesh", "cannot be read by meshio", "bad.msh"]),
     "unknown-wing-preset": (lambda t, c: ["wing-flap-dry", "--set", "wing.preset=wing-145"],
                             ["wing.preset", "'wing-145' is not a preset", "did you mean 'wing-140'?"]),
+    # lists of the wrong kind, and directions that are not
+    "text-in-a-vector": (lambda t, c: ["hydrostatic-2d", "--set", 'fluid.gravity=[0.0, "down"]'],
+                         ["fluid.gravity", "expected a list of finite numbers", "'down'"]),
+    "number-for-a-side": (lambda t, c: ["dam-break-2d", "--set", "fluid.blocks=[{min=[0.0,0.0],max=[1.0,[2.0]]}]"],
+                          ["fluid.blocks[0].max", "expected a list of finite numbers"]),
+    "zero-stroke-axis": (lambda t, c: ["wing-flap-dry", "--set", "flapping.stroke_axis=[0, 0, 0]"],
+                         ["flapping.stroke_axis", "cannot be all zeros", "non-zero vector"]),
+    "bad-choice-names-the-choices": (lambda t, c: ["hydrostatic-2d", "--set", "case.dim=4"],
+                                     ["case.dim", "4 is not one of 2, 3"]),
+    # settings the code cannot honour
+    "cell-split-above-the-grid": (lambda t, c: ["hydrostatic-3d", "--set", "numerics.cell_split=7"],
+                                  ["numerics.cell_split", "7", "use 1 to 5"]),
+    "taylor-green-without-viscosity": (lambda t, c: ["taylor-green-2d", "--set", "fluid.nu=0.0", "--set",
+                                                     "numerics.viscosity=artificial"],
+                                       ["fluid.nu", "Taylor-Green", "positive kinematic viscosity"]),
+    "spacing-beyond-memory": (lambda t, c: ["dam-break-2d", "--dp", "1e-6"],
+                              ["numerics.dp", "particles", "GiB on this node", "memory", "larger dp"]),
+    "spacing-beyond-memory-3d": (lambda t, c: ["dam-break-3d", "--dp", "1e-4"],
+                                 ["numerics.dp", "particles", "GiB", "larger dp"]),
+    # nonsense that used to run
+    "case-name-is-a-path": (lambda t, c: ["hydrostatic-2d", "--set", "case.name=../../etc/x"],
+                            ["case.name", "not a plain name", "runs/NAME"]),
+    "case-name-absolute": (lambda t, c: ["hydrostatic-2d", "--set", "case.name=/tmp/x"], ["case.name"]),
+    "fluid-inside-a-tank-wall": (lambda t, c: ["hydrostatic-2d", "--set",
+                                               "fluid.blocks=[{min=[-0.075,0.0],max=[1.0,0.5]}]"],
+                                 ["fluid.blocks[0]", "overlaps the particles of walls[0]", "tank shell"]),
+    "fluid-inside-a-wall-block": (lambda t, c: [case_plus(t, "dam-break-2d", WALL_BLOCK_IN_THE_COLUMN)],
+                                  ["fluid.blocks[0]", "overlaps the particles of walls[1]", "wall block"]),
+    "closed-wall-across-a-periodic-axis": (lambda t, c: [case_with(t, "poiseuille-2d", 'open_sides = ["-x", "+x"]',
+                                                                   'open_sides = []')],
+                                           ["walls[0]", "periodic x axis", "open_sides"]),
+    "free-surface-below-the-fluid": (lambda t, c: ["hydrostatic-2d", "--set", "fluid.free_surface_height=0.1"],
+                                     ["fluid.free_surface_height", "below the top of the fluid"]),
+    # the command line
+    "negative-threads": (lambda t, c: ["hydrostatic-2d", "--threads", "-3"], ["--threads", "at least 1", "-3"]),
+    "zero-threads": (lambda t, c: ["hydrostatic-2d", "--threads", "0"], ["--threads", "at least 1"]),
+    "unknown-option": (lambda t, c: ["hydrostatic-2d", "--bogus"], ["unrecognized arguments: --bogus",
+                                                                    "psph --help"]),
+    "option-without-value": (lambda t, c: ["hydrostatic-2d", "--dp"], ["--dp", "psph --help"]),
+    "option-of-wrong-type": (lambda t, c: ["hydrostatic-2d", "--steps", "many"], ["--steps", "'many'"]),
     # checkpoints
     "missing-checkpoint": (lambda t, c: ["hydrostatic-2d", "--restart", t / "missing.h5"],
                            ["missing.h5", "does not exist"]),
