@@ -104,10 +104,6 @@ def load(args):
     return case, dump_toml(doc)
 
 
-def _ranks_on_node(comm) -> int:
-    return comm.Split_type(_mpi().COMM_TYPE_SHARED).Get_size() if comm is not None else 1
-
-
 def _set_threads(requested, local: int) -> None:
     import numba
 
@@ -167,11 +163,6 @@ def _clear_earlier_run(out: Path, restart: bool):
     for f in ("summary.json", "timeseries.csv", "log.txt", "checkpoint.h5", "last_good.h5", "particles.pvd",
               "case.toml", "solid.pvd", "tip_displacement.png"):
         (out / f).unlink(missing_ok=True)
-
-
-def _agreed(problem_on_root, comm) -> str | None:
-    """Rank 0's verdict on every rank, so that none goes on alone into the run's collective steps."""
-    return comm.bcast(problem_on_root, root=0) if comm.Get_size() > 1 else problem_on_root
 
 
 def _bench(argv) -> int:
@@ -278,6 +269,7 @@ def _run(args, argv) -> int:
 
 
 def _run_case(args, argv, stop) -> int:
+    from psph.decomposition.world import agreed, ranks_on_node
     from psph.errors import CaseError, CheckpointError
 
     if args.threads is not None and args.threads < 1:
@@ -296,12 +288,12 @@ def _run_case(args, argv, stop) -> int:
         return _error(f"the launcher started {launched} processes but MPI sees each as a lone rank: mpi4py is built "
                       f"against another MPI than the mpirun used (run the mpirun of the same MPI as mpi4py, e.g. "
                       f"the one in {Path(sys.executable).parent}, or rebuild mpi4py for the site's MPI)")
-    local = _ranks_on_node(comm)
+    local = ranks_on_node(comm)
     _set_threads(args.threads, local)
     out = Path(args.out) if args.out is not None else Path("runs") / case.case.name
     log = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
     restart = args.restart is not None
-    problem = _agreed(_out_problem(out, args.overwrite, restart) if rank == 0 else None, comm)
+    problem = agreed(comm, _out_problem(out, args.overwrite, restart) if rank == 0 else None)
     if problem is not None:
         return _error(problem)
     from psph.solid.config import SolidCase
@@ -348,6 +340,7 @@ class _holding:
         self.lock = None
 
     def __enter__(self) -> bool:
+        from psph.decomposition.world import agreed
         from psph.io.lock import OutputBusy, OutputLock
 
         problem = None
@@ -362,7 +355,7 @@ class _holding:
                 if self.lock.stale_message():
                     _warn(self.lock.stale_message())
                 _clear_earlier_run(self.out, self.args.restart is not None)
-        problem = _agreed(problem, self.comm)
+        problem = agreed(self.comm, problem)
         if problem is not None:
             _error(problem)
         return problem is None
@@ -377,6 +370,7 @@ def _run_structure(case, toml_text, out, args, comm, log) -> int:
     """A structure-only case is small: rank 0 runs it, any other ranks wait for it."""
     if args.restart is not None:
         return _error("structure-only cases run in seconds and do not restart; run the case again")
+    from psph.decomposition.world import agreed
     from psph.errors import CaseError
 
     run, problem = None, None
@@ -387,7 +381,7 @@ def _run_structure(case, toml_text, out, args, comm, log) -> int:
             run = SolidRun(case, toml_text, out, log=log, n_ranks=comm.Get_size())
         except CaseError as exc:
             problem = str(exc)
-    problem = _agreed(problem, comm)
+    problem = agreed(comm, problem)
     if problem is not None:
         return _error(problem)
     status = "completed"
@@ -398,7 +392,7 @@ def _run_structure(case, toml_text, out, args, comm, log) -> int:
             if comm.Get_size() > 1:
                 log(f"psph: a structure-only case runs on rank 0; the other {comm.Get_size() - 1} rank(s) wait")
             status = run.run()["status"]
-    status = _agreed(status, comm)
+    status = agreed(comm, status)
     return EXIT_OK if status == "completed" else EXIT_DIVERGED
 
 

@@ -133,7 +133,7 @@ class Numerics:
     cell_split: int = _spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")
     precision: str = _spec("float64", choices=("float64", "float32"),
                            doc="arithmetic of the pair kernel: float32 computes each pair's terms and each SIMD "
-                               "lane's partial sums in single precision (1.8x faster on 1 thread); the lanes' "
+                               "lane's partial sums in single precision (faster: see the README); the lanes' "
                                "totals, the state, the mDBC wall kernel and the integration stay float64")
 
 

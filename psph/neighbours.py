@@ -55,7 +55,7 @@ KEY_BLOCK = 8192  # particles per parallel block of _cell_keys_into
 @njit(cache=True, error_model="numpy")
 def _cell_keys_3d(pos, gid, origin, cell, ncell, gid_span, cells, keys, lo, hi):
     """Cells and keys of particles lo..hi-1, with the grid in locals. A plain loop in a function of its
-    own, which the compiler vectorises: the same loop as the body of a prange ran 2-3x slower."""
+    own, which the compiler vectorises: the same loop as the body of a prange did not vectorise."""
     ox, oy, oz = origin[0], origin[1], origin[2]
     nx, ny, nz = ncell[0], ncell[1], ncell[2]
     for i in range(lo, hi):
@@ -125,8 +125,8 @@ def sort_by_cell(pos: np.ndarray, gid: np.ndarray, grid: Grid, ghost_pos: np.nda
     parts = [(pos, gid)] + ([] if ghost_pos is None else [(ghost_pos, ghost_gid)])
     span = max((int(g.max()) + 1 for _, g in parts if len(g)), default=1)
     cells, keys = cell_keys(grid, span, *parts)
-    # timsort: near-linear on the nearly sorted input of a step. A counting sort by cell with the ids then
-    # ordered within each cell took 1.2 ms against 0.6 ms (+ 0.3 for the starts) at 1e5 particles.
+    # timsort: near-linear on the nearly sorted input of a step (a counting sort by cell, the ids then ordered
+    # within each cell, was measured slower)
     order = np.argsort(keys, kind="stable")
     return order, _cell_starts(cells, grid.n_cells) if starts else None
 

@@ -1,7 +1,7 @@
 """Parallel passes over the particles for the slab layer: wrapping across a periodic axis, and finding the
-particles near a pair of faces. numpy's masks and fancy indexing run these on one thread; after a
-2-thread pair kernel has spread the arrays over both cores' caches, those serial passes ran 25-40 %
-slower than on 1 thread (3D dam break, 1e5 particles)."""
+particles near a pair of faces. numpy's masks and fancy indexing run these on one thread, and after a
+2-thread pair kernel has spread the arrays over both cores' caches such serial passes were measured slower
+than on 1 thread (the README's Benchmarks section)."""
 
 from __future__ import annotations
 
