@@ -212,11 +212,16 @@ def main(argv=None) -> int:
         return _error("stopped at once by a second Ctrl-C, without a checkpoint of this moment (the last periodic "
                       "one, if any, is in --out)", 130)
     except MemoryError:
-        return _error("ran out of memory: use a larger numerics.dp, fewer ranks per node or a bigger machine")
+        return _stop_all(_error("ran out of memory: use a larger numerics.dp, fewer ranks per node or a bigger "
+                                "machine", EXIT_BAD_INPUT))
+    except OSError as exc:   # the disk is full, a folder vanished, a permission changed under the run
+        print(f"psph: error: {exc.filename or ''}: {exc.strerror or exc} (the output written so far is kept; fix "
+              f"that, then continue from the last checkpoint with --restart)", file=sys.stderr, flush=True)
+        return _stop_all(1)
     except Exception as exc:   # a bug, not bad input: one line, and the traceback kept for the report
         if os.environ.get("PSPH_DEBUG"):
             raise
-        return _internal_error(exc)
+        return _stop_all(_internal_error(exc))
 
 
 def _internal_error(exc: Exception) -> int:
@@ -228,15 +233,20 @@ def _internal_error(exc: Exception) -> int:
         where = f"the traceback is in {path}"
     except OSError:
         where = "set PSPH_DEBUG=1 to see the traceback"
-    print(f"psph: internal error: {type(exc).__name__}: {exc} (a bug in psph: {where}; please report it with the "
-          f"case file)", file=sys.stderr, flush=True)
+    print(f"psph: internal error: {type(exc).__name__}: {_one_line(exc)} (a bug in psph: {where}; please report it "
+          f"with the case file)", file=sys.stderr, flush=True)
+    return 1
+
+
+def _stop_all(code: int) -> int:
+    """After an error on one rank alone, the others may wait for it in a collective step: end them too."""
     try:
         comm = _mpi().COMM_WORLD
         if comm.Get_size() > 1:
-            comm.Abort(1)   # the other ranks may be waiting in a collective step: end them too
+            comm.Abort(code)
     except Exception:
         pass
-    return 1
+    return code
 
 
 def _resume_command(argv, out: Path, ranks: int) -> str:
@@ -299,6 +309,12 @@ def _run_case(args, argv, stop) -> int:
     from psph.solid.config import SolidCase
 
     if isinstance(case, SolidCase):
+        from psph.resources import check_structure_fits
+
+        try:
+            check_structure_fits(case)
+        except CaseError as exc:
+            return _error(str(exc))
         return _run_structure(case, toml_text, out, args, comm, log)
     from psph.config import inert_settings
     from psph.decomposition.slabs import DecompositionError

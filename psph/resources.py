@@ -69,3 +69,21 @@ def check_fits(case, ranks_on_node: int = 1, ranks: int = 1) -> dict:
     est["warning"] = (f"the case needs about {_gib(need)}, more than the {_gib(available)} now free of this node's "
                       f"{_gib(total)}: it may swap or be killed") if need > available else ""
     return est
+
+
+# The structure's sparse tangent and its factorisation (fill-in included), per degree of freedom
+BYTES_PER_DOF = 20_000
+
+
+def check_structure_fits(case) -> None:
+    """Refuse a structure-only case whose mesh is too fine for this node's memory (CaseError naming the key)."""
+    from psph.solid.build import estimated_dofs
+
+    dofs = estimated_dofs(case)
+    need = dofs * BYTES_PER_DOF
+    total, _ = machine_memory()
+    if need > total:
+        key = {"solid": "solid.elements_along", "membrane": "membrane.elements", "wing": "wing.element_size"}[
+            case.structure]
+        raise CaseError(key, f"gives about {dofs:.3g} degrees of freedom, about {_gib(need)} for the solver, more "
+                             f"than this node's {_gib(total)} of memory", "use a coarser mesh")

@@ -127,6 +127,25 @@ def strip_outline(solid):
     return x0, x0 + solid.length, y0, y0 + solid.thickness
 
 
+def estimated_dofs(case) -> int:
+    """About how many degrees of freedom the case's structure will have, from its settings alone (for the
+    memory check before a build); a mesh file counts as the mesh it holds, which validation has read."""
+    if case.solid is not None:
+        s = case.solid
+        if s.model == "beam":
+            return 3 * (s.elements_along + 1)
+        return 2 * (2 * s.elements_along + 1) * (2 * s.elements_across + 1)
+    if case.membrane is not None:
+        n = case.membrane.elements
+        return 3 * (math.pi * n * n if case.membrane.shape == "disk" else 1.2 * n * n)
+    w = case.wing
+    if not w.preset:
+        return 3 * 10 ** 5   # a mesh file: bounded by what meshio could read
+    from psph.solid.wing import WING_PRESETS
+
+    return int(3 * 1.2 * WING_PRESETS[w.preset].area() / w.element_size ** 2)
+
+
 def build_structure(case):
     """The strip's Structure, and the node at the middle of its free end (the tip the case reports)."""
     return (_beam if case.solid.model == "beam" else _continuum)(case.solid)

@@ -166,6 +166,10 @@ CASES = {
                               ["numerics.dp", "particles", "GiB on this node", "memory", "larger dp"]),
     "spacing-beyond-memory-3d": (lambda t, c: ["dam-break-3d", "--dp", "1e-4"],
                                  ["numerics.dp", "particles", "GiB", "larger dp"]),
+    "wing-mesh-beyond-memory": (lambda t, c: ["wing-flap-dry", "--set", "wing.element_size=1e-6"],
+                                ["wing.element_size", "degrees of freedom", "GiB", "coarser mesh"]),
+    "strip-beyond-memory": (lambda t, c: ["turek-hron-csm3", "--set", "solid.elements_along=100000000"],
+                            ["solid.elements_along", "degrees of freedom"]),
     # nonsense that used to run
     "case-name-is-a-path": (lambda t, c: ["hydrostatic-2d", "--set", "case.name=../../etc/x"],
                             ["case.name", "not a plain name", "runs/NAME"]),

@@ -4,6 +4,7 @@ are warned of; summary.json is strict JSON."""
 
 import json
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -87,3 +88,19 @@ def test_summary_is_strict_json(tmp_path):
         raise AssertionError(f"{constant} in summary.json")
     summary = json.loads((out / "summary.json").read_text(), parse_constant=refuse)
     assert summary["metrics"]["surge_front_max_rel_error"] is None
+
+
+def test_a_write_that_fails_is_one_line(tmp_path):
+    """Output that cannot be written (here a file where the snapshots folder goes) stops the run with one line
+    naming the path, not a traceback."""
+    out = tmp_path / "out"
+    r = psph("hydrostatic-2d", "--steps", 2, "--quiet", "--out", out)
+    assert r.returncode == 0, r.stderr
+    checkpoint = tmp_path / "checkpoint.h5"
+    (out / "checkpoint.h5").rename(checkpoint)
+    shutil.rmtree(out / "snapshots")
+    (out / "snapshots").write_text("in the way")
+    r = psph("hydrostatic-2d", "--steps", 4, "--quiet", "--out", out, "--restart", checkpoint)
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("psph: error: ") and "snapshots" in lines[0], r.stderr
