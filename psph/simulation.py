@@ -293,10 +293,9 @@ class Simulation:
     def _loop_signals(self, since_checkpoint: float) -> tuple[bool, bool]:
         """(stop, checkpoint now), the same on every rank: a signal on any rank stops them all, and rank 0's
         clock decides the wall-time checkpoints (each rank's own clock could split them over a collective)."""
-        stop = self.dec.any(self.stop_request is not None and self.stop_request.requested)
         interval = self.case.run.checkpoint_interval
-        due = self.dec.bcast(bool(interval) and since_checkpoint >= interval) if interval else False
-        return stop, due
+        due = self.root and bool(interval) and since_checkpoint >= interval
+        return self.dec.any(self.stop_request is not None and self.stop_request.requested, due)
 
     def _counters(self) -> dict:
         """Where a run stands, beyond the particles: what a checkpoint needs to continue it."""

@@ -330,13 +330,13 @@ class Decomposition:
         """Every rank's x, in rank order, on every rank."""
         return [x] if self.size == 1 else self.comm.allgather(x)
 
-    def bcast(self, x):
-        """Rank 0's x on every rank."""
-        return x if self.size == 1 else self.comm.bcast(x, root=0)
-
-    def any(self, flag: bool) -> bool:
-        """True on every rank when it is true on any."""
-        return bool(flag) if self.size == 1 else bool(self.comm.allreduce(int(bool(flag)), op=_mpi().MAX))
+    def any(self, *flags: bool) -> tuple[bool, ...]:
+        """Each flag true on every rank when it is true on any, in one collective."""
+        if self.size == 1:
+            return tuple(bool(f) for f in flags)
+        got = np.zeros(len(flags), np.int8)
+        self.comm.Allreduce(np.array(flags, np.int8), got, op=_mpi().MAX)
+        return tuple(bool(f) for f in got)
 
     def min(self, x):
         return x if self.size == 1 else self.comm.allreduce(x, op=_mpi().MIN)
