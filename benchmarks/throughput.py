@@ -48,14 +48,23 @@ def particle_count(text: str) -> int:
 
 
 def dp_for(case_name: str, target: int, overrides) -> float:
-    """The spacing that gives about `target` particles (walls included) for the case."""
+    """The spacing that gives about `target` particles (walls included) for the case, dividing its periodic
+    lengths (a lattice that does not close across a periodic seam is refused)."""
+    from psph.cases.build import count_particles
+
     dp = 0.05
     for _ in range(3):
         case, _ = load_case(case_name, overrides + [f"numerics.dp={dp!r}"])
-        from psph.cases.build import build_particles
+        dp = _dividing(case, dp * (count_particles(case) / target) ** (1 / case.dim))
+    return dp
 
-        n = len(build_particles(case))
-        dp *= (n / target) ** (1 / case.dim)
+
+def _dividing(case, dp: float) -> float:
+    """The spacing nearest dp that divides the case's first periodic length (dp itself without one)."""
+    for a, periodic in enumerate(case.periodic):
+        if periodic:
+            length = case.domain.max[a] - case.domain.min[a]
+            return length / max(round(length / dp), 1)
     return dp
 
 

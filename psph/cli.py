@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -50,19 +49,33 @@ def _error(msg: str, code: int = EXIT_BAD_INPUT) -> int:
     return code
 
 
+def _error_here(msg: str) -> int:
+    """The error from this process, whatever its rank (when the ranks cannot agree who is rank 0)."""
+    print(f"psph: error: {_one_line(msg)}", file=sys.stderr, flush=True)
+    return EXIT_BAD_INPUT
+
+
 def _one_line(msg: str) -> str:
     """A message from a library may hold line breaks: the error stays one line."""
     return " ".join(str(msg).split())
 
 
 def _warn(msg: str) -> None:
+    _notice(f"warning: {msg}")
+
+
+def _notice(msg: str) -> None:
+    """A line on stderr that --quiet keeps (a warning, a stop), from rank 0 alone."""
     if _launcher_rank() == 0:
-        print(f"psph: warning: {_one_line(msg)}", file=sys.stderr, flush=True)
+        print(f"psph: {_one_line(msg)}", file=sys.stderr, flush=True)
 
 
 def _launcher_rank() -> int:
-    """This process's rank as the MPI launcher numbered it (0 without one): known before MPI starts."""
-    for var in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "SLURM_PROCID"):
+    """This process's rank as the MPI launcher numbered it, known before MPI starts: 0 unless a launcher says
+    it started more than one process (a stray rank variable in a lone process must not silence it)."""
+    if _launcher_size() <= 1:
+        return 0
+    for var in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"):
         try:
             return int(os.environ[var])
         except (KeyError, ValueError):
@@ -133,8 +146,15 @@ def _mpi():
     return MPI
 
 
-def _out_problem(out: Path, overwrite: bool, restart: bool) -> str | None:
+def _out_problem(out: Path, overwrite: bool, restart: bool, case_name: str) -> str | None:
     """Why a run may not write into --out (None: it may), found before anything is written."""
+    try:
+        return _out_path_problem(out, overwrite, restart, case_name)
+    except OSError as exc:   # a name too long, a loop of links, a folder that cannot be listed
+        return f"--out {out}: {exc.strerror or exc}: give another --out"
+
+
+def _out_path_problem(out: Path, overwrite: bool, restart: bool, case_name: str) -> str | None:
     from psph.io.lock import holder_of
 
     if out.exists() and not out.is_dir():
@@ -153,16 +173,58 @@ def _out_problem(out: Path, overwrite: bool, restart: bool) -> str | None:
         return f"output directory {out} is in use by a running psph ({busy}); wait for it to end, or use another --out"
     if not restart and not overwrite and out.exists() and any(out.iterdir()):
         return f"output directory {out} holds an earlier run; use another --out, or --overwrite to replace it"
+    if restart and out.exists():
+        return _continued_run_problem(out, case_name)
     return None
 
 
+def _continued_run_problem(out: Path, case_name: str) -> str | None:
+    """A restart appends to the run in --out: it must be a run of the same case, with a time series that reads."""
+    import csv
+
+    from psph.config import load_toml
+    from psph.errors import CaseError
+
+    series = out / "timeseries.csv"
+    if not (out / "case.toml").is_file():
+        return (f"output directory {out} holds no psph run to continue, but a time series" if series.exists()
+                else None)
+    try:
+        earlier = load_toml((out / "case.toml").read_text(), str(out / "case.toml")).get("case", {}).get("name")
+    except (CaseError, OSError, UnicodeDecodeError):
+        earlier = None
+    if earlier != case_name:
+        return (f"output directory {out} holds a run of {earlier!r}, not of {case_name!r}: continue a run in its "
+                f"own --out, or give an empty one")
+    if series.exists():
+        try:
+            with open(series, newline="") as fh:
+                for row in csv.DictReader(fh):
+                    int(row["step"])
+        except (OSError, KeyError, TypeError, ValueError, UnicodeDecodeError, csv.Error):
+            return (f"{series} is damaged (it must be psph's CSV with a whole-number step column): move it away "
+                    f"to continue the run without its earlier rows")
+    return None
+
+
+RUN_FILES = ("summary.json", "timeseries.csv", "log.txt", "checkpoint.h5", "last_good.h5", "particles.pvd",
+             "case.toml", "solid.pvd", "tip_displacement.png")
+SNAPSHOT_FILES = ("snap_*.h5", "snap_*.vtu", "last_good.h5", "solid_*.vtu")
+
+
 def _clear_earlier_run(out: Path, restart: bool):
+    """--overwrite: remove the files a run writes, and nothing else a user keeps there."""
     if restart or not out.exists():
         return
-    shutil.rmtree(out / "snapshots", ignore_errors=True)
-    for f in ("summary.json", "timeseries.csv", "log.txt", "checkpoint.h5", "last_good.h5", "particles.pvd",
-              "case.toml", "solid.pvd", "tip_displacement.png"):
+    for f in RUN_FILES:
         (out / f).unlink(missing_ok=True)
+    snapshots = out / "snapshots"
+    if snapshots.is_dir():
+        for pattern in SNAPSHOT_FILES:
+            for f in snapshots.glob(pattern):
+                f.unlink(missing_ok=True)
+        if not any(snapshots.iterdir()):
+            snapshots.rmdir()
 
 
 def _bench(argv) -> int:
@@ -294,8 +356,8 @@ def _run_case(args, argv, stop) -> int:
     comm = _mpi().COMM_WORLD
     rank = comm.Get_rank()
     launched = _launcher_size()
-    if launched > 1 and comm.Get_size() == 1:
-        return _error(f"the launcher started {launched} processes but MPI sees each as a lone rank: mpi4py is built "
+    if launched > 1 and comm.Get_size() == 1:   # every process thinks it is alone: each says so
+        return _error_here(f"the launcher started {launched} processes but MPI sees each as a lone rank: mpi4py is built "
                       f"against another MPI than the mpirun used (run the mpirun of the same MPI as mpi4py, e.g. "
                       f"the one in {Path(sys.executable).parent}, or rebuild mpi4py for the site's MPI)")
     local = ranks_on_node(comm)
@@ -303,7 +365,7 @@ def _run_case(args, argv, stop) -> int:
     out = Path(args.out) if args.out is not None else Path("runs") / case.case.name
     log = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
     restart = args.restart is not None
-    problem = agreed(comm, _out_problem(out, args.overwrite, restart) if rank == 0 else None)
+    problem = agreed(comm, _out_problem(out, args.overwrite, restart, case.case.name) if rank == 0 else None)
     if problem is not None:
         return _error(problem)
     from psph.solid.config import SolidCase
@@ -315,7 +377,7 @@ def _run_case(args, argv, stop) -> int:
             check_structure_fits(case)
         except CaseError as exc:
             return _error(str(exc))
-        return _run_structure(case, toml_text, out, args, comm, log)
+        return _run_structure(case, toml_text, out, args, comm, log, stop)
     from psph.config import inert_settings
     from psph.decomposition.slabs import DecompositionError
     from psph.resources import check_fits
@@ -339,11 +401,11 @@ def _run_case(args, argv, stop) -> int:
         except (CaseError, CheckpointError, DecompositionError) as exc:
             return _error(str(exc))
     if summary["status"] == "interrupted":
-        if rank == 0:
-            print(f"psph: {summary['message']}; continue with: {_resume_command(argv, out, comm.Get_size())}", file=sys.stderr,
-                  flush=True)
+        _notice(f"{summary['message']}; continue with: {_resume_command(argv, out, comm.Get_size())}")
         return stop.exit_status
     if summary["status"] != "completed":
+        _notice(f"diverged: {summary['message']}; the state of the step before is in {out / 'last_good.h5'}, "
+                f"a checkpoint to continue from (--restart) with gentler settings")
         return EXIT_DIVERGED
     return EXIT_OK
 
@@ -382,7 +444,7 @@ class _holding:
         return False
 
 
-def _run_structure(case, toml_text, out, args, comm, log) -> int:
+def _run_structure(case, toml_text, out, args, comm, log, stop) -> int:
     """A structure-only case is small: rank 0 runs it, any other ranks wait for it."""
     if args.restart is not None:
         return _error("structure-only cases run in seconds and do not restart; run the case again")
@@ -394,7 +456,7 @@ def _run_structure(case, toml_text, out, args, comm, log) -> int:
         from psph.solid.run import SolidRun
 
         try:  # built before --out is touched: a structure that cannot be built leaves the earlier output
-            run = SolidRun(case, toml_text, out, log=log, n_ranks=comm.Get_size())
+            run = SolidRun(case, toml_text, out, log=log, n_ranks=comm.Get_size(), stop_request=stop)
         except CaseError as exc:
             problem = str(exc)
     problem = agreed(comm, problem)
@@ -407,8 +469,13 @@ def _run_structure(case, toml_text, out, args, comm, log) -> int:
         if run is not None:
             if comm.Get_size() > 1:
                 log(f"psph: a structure-only case runs on rank 0; the other {comm.Get_size() - 1} rank(s) wait")
-            status = run.run()["status"]
+            summary = run.run()
+            status = summary["status"]
+            if status != "completed":
+                _notice(f"{status}: {summary['message']}")
     status = agreed(comm, status)
+    if status == "interrupted":
+        return stop.exit_status
     return EXIT_OK if status == "completed" else EXIT_DIVERGED
 
 

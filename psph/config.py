@@ -99,7 +99,7 @@ class Numerics:
     h_rule: str = _spec("sqrt_dim", choices=("sqrt_dim", "plain"), doc="sqrt_dim: h = coefh sqrt(dim) dp; "
                                                                       "plain: h = coefh dp")
     sound_speed: float = _spec(positive=True, doc="reference speed of sound c0, m/s")
-    gamma: float = _spec(7.0, positive=True, doc="Tait exponent")
+    gamma: float = _spec(7.0, minimum=1.0, maximum=20.0, doc="Tait exponent (7 for water and air in WCSPH)")
     background_pressure: float = _spec(0.0, minimum=0.0, doc="added to the Tait pressure, Pa")
     cfl: float = _spec(0.2, positive=True, maximum=1.0, doc="Courant number")
     eta: float = _spec(0.1, positive=True, maximum=0.5, doc="eta / h, regularising 1 / (r^2 + eta^2) in pair terms "
@@ -108,13 +108,13 @@ class Numerics:
     integrator: str = _spec("symplectic", choices=("symplectic", "verlet"), doc="time integrator")
     verlet_euler_every: int = _spec(40, minimum=1, doc="Verlet: an Euler step every N steps")
     viscosity: str = _spec("artificial", choices=("none", "artificial", "laminar"), doc="viscosity model")
-    alpha: float = _spec(0.01, minimum=0.0, doc="artificial viscosity coefficient")
+    alpha: float = _spec(0.01, minimum=0.0, maximum=1.0, doc="artificial viscosity coefficient (0.01 to 0.1 usual)")
     sps: bool = _spec(False, doc="Smagorinsky sub-particle-scale turbulence (with laminar viscosity)")
     sps_cs: float = _spec(0.12, positive=True, doc="Smagorinsky constant")
     sps_ci: float = _spec(0.0066, minimum=0.0, doc="Blin constant")
     density_diffusion: str = _spec("fourtakas", choices=("none", "molteni", "fourtakas"),
                                    doc="delta-SPH density diffusion")
-    delta: float = _spec(0.1, minimum=0.0, doc="delta-SPH coefficient")
+    delta: float = _spec(0.1, minimum=0.0, maximum=1.0, doc="delta-SPH coefficient (0.1 usual)")
     shifting: str = _spec("none", choices=("none", "fickian", "delta_plus"),
                           doc="particle shifting: fickian dr = -A h |v| dt grad C (Lind et al. 2012, DualSPHysics); "
                               "delta_plus dr = -A CFL Ma (2h)^2 grad C (Sun et al. 2017), Ma = fluid.max_speed / c0")
@@ -129,7 +129,8 @@ class Numerics:
                                   "quadratic: a quadratic fit at the ghost node continued through the wall "
                                   "velocity, exact for a quadratic profile (psph.physics.walls)")
     density_band: tuple = _spec([0.8, 1.25], length=2, doc="stop if rho/rho0 leaves this band")
-    dt_floor: float = _spec(1e-4, positive=True, doc="stop if dt falls below this fraction of the first dt")
+    dt_floor: float = _spec(1e-4, positive=True, maximum=0.5,
+                            doc="stop if dt falls below this fraction of the first dt")
     cell_split: int = _spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")
     precision: str = _spec("float64", choices=("float64", "float32"),
                            doc="arithmetic of the pair kernel: float32 computes each pair's terms and each SIMD "
@@ -206,13 +207,13 @@ def _check_value(path, value, hint, meta):
     elif origin is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise CaseError(path, f"expected a whole number, got {value!r}")
+        if abs(value) > MAX_COUNT:
+            raise CaseError(path, f"{value:.3g} is beyond any count a run can reach (at most {MAX_COUNT:.0e})")
     elif origin is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise CaseError(path, f"expected a number, got {value!r}",
                             "write numbers without quotes or units, in SI units")
-        value = float(value)
-        if not math.isfinite(value):
-            raise CaseError(path, f"expected a finite number, got {value!r}")
+        value = _finite(path, value)
     elif origin is str:
         if not isinstance(value, str):
             raise CaseError(path, f"expected a string, got {value!r}")
@@ -236,6 +237,24 @@ def _check_value(path, value, hint, meta):
 
 
 ITEM_KINDS = {"number": "numbers", "bool": "true/false values", "str": "strings"}
+# No quantity of a case is meaningful beyond these; past them the derived quantities (c0^2 rho0, cell counts,
+# step counts) overflow or stop the run in ways that look like physics.
+MAX_MAGNITUDE = 1e100
+MAX_COUNT = 10 ** 12
+
+
+def _finite(path, value) -> float:
+    try:
+        x = float(value)
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x):
+        raise CaseError(path, f"expected a finite number, got {value!r}" if not isinstance(value, int)
+                        else "expected a finite number, got a number too large for a float")
+    if abs(x) > MAX_MAGNITUDE:
+        raise CaseError(path, f"{x:g} is beyond any meaningful value (|x| <= {MAX_MAGNITUDE:g})",
+                        "write it in SI units")
+    return x
 
 
 def _is_item(x, kind) -> bool:
@@ -243,7 +262,7 @@ def _is_item(x, kind) -> bool:
         return isinstance(x, bool)
     if kind == "str":
         return isinstance(x, str)
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 def _check_list(path, value, meta) -> tuple:
@@ -252,6 +271,8 @@ def _check_list(path, value, meta) -> tuple:
     if not isinstance(value, list):
         raise CaseError(path, f"expected a list of {ITEM_KINDS[kind]}, got {value!r}")
     bad = [x for x in value if not _is_item(x, kind)]
+    if kind == "number" and not bad:
+        value = [_finite(path, x) for x in value]
     if bad:
         raise CaseError(path, f"expected a list of {'finite ' if kind == 'number' else ''}{ITEM_KINDS[kind]}, "
                               f"got {bad[0]!r} in {value!r}")
@@ -373,6 +394,70 @@ def _validate_walls_and_periodicity(case: Case, i: int, w: Wall) -> None:
                             "keep fluid inside a tank's inner box (its min .. max) and out of wall blocks")
 
 
+def _wall_boxes(case: Case, w: Wall):
+    """The wall's particle region as (outer box, hole or None)."""
+    if w.type == "block":
+        return (tuple(w.min), tuple(w.max)), None
+    return box_wall_extent(case, w), (tuple(w.min), tuple(w.max))
+
+
+def _minus(box, hole, dim):
+    """box less hole, as a list of boxes (slabs cut off the hole's faces one axis at a time)."""
+    lo, hi = list(box[0]), list(box[1])
+    pieces = []
+    for a in range(dim):
+        if hole[0][a] > lo[a]:
+            pieces.append((tuple(lo), tuple(hi[:a] + [min(hole[0][a], hi[a])] + hi[a + 1:])))
+            lo[a] = min(hole[0][a], hi[a])
+        if hole[1][a] < hi[a]:
+            pieces.append((tuple(lo[:a] + [max(hole[1][a], lo[a])] + lo[a + 1:]), tuple(hi)))
+            hi[a] = max(hole[1][a], lo[a])
+    return pieces
+
+
+def _regions_meet(a, b, dim, tol) -> bool:
+    """Do two wall regions (outer box, hole) share a part deeper than tol on every axis?"""
+    (ao, ah), (bo, bh) = a, b
+    cut = (tuple(max(ao[0][k], bo[0][k]) for k in range(dim)), tuple(min(ao[1][k], bo[1][k]) for k in range(dim)))
+    pieces = [cut]
+    for hole in (ah, bh):
+        if hole is not None:
+            pieces = [p for piece in pieces for p in _minus(piece, hole, dim)]
+    return any(all(p[1][k] - p[0][k] > tol for k in range(dim)) for p in pieces)
+
+
+def _validate_wall_overlaps(case: Case) -> None:
+    """Two walls whose particles would lie on each other (a wall given twice, a block sunk into a tank's shell),
+    and walls that make no particles at all."""
+    from psph.cases.build import count_wall_particles
+
+    regions = [_wall_boxes(case, w) for w in case.walls]
+    for i, w in enumerate(case.walls):
+        if count_wall_particles(case, w) == 0:
+            raise CaseError(f"walls[{i}]", "makes no particles (every side open)", "close a side, or drop the wall")
+        for j in range(i):
+            if _regions_meet(regions[i], regions[j], case.dim, 0.25 * case.numerics.dp):
+                raise CaseError(f"walls[{i}]", f"overlaps the particles of walls[{j}]: particles would sit on each "
+                                               f"other", "make the walls' regions disjoint (a tank's shell lies "
+                                                         "outside its min .. max)")
+
+
+def _validate_periodic_lattice(case: Case) -> None:
+    """Across a periodic axis the lattice must close on itself: the period a whole number of spacings."""
+    dp = case.numerics.dp
+    for a, periodic in enumerate(case.periodic):
+        if not periodic:
+            continue
+        length = case.domain.max[a] - case.domain.min[a]
+        n = length / dp
+        if abs(n - round(n)) > 1e-6 * max(n, 1):
+            axis = "xyz"[a]
+            good = length / max(round(n), 1)
+            raise CaseError("numerics.dp", f"{dp:g} m does not divide the periodic length along {axis} "
+                                           f"({length:g} m = {n:.4g} dp): particles across the seam would be too "
+                                           f"close or too far apart", f"use dp = {length:g} / n, e.g. {good:.6g}")
+
+
 def _validate_grid(case: Case) -> None:
     """The neighbour grid the case implies: a supported cell_split, and a cell count that fits the keys."""
     from psph.neighbours import max_cell_split
@@ -404,6 +489,13 @@ def _validate(case: Case) -> None:
     dim, num = case.dim, case.numerics
     check_case_name(case.case.name)
     _check_box("domain", case.domain.min, case.domain.max, dim)
+    if case.domain.slab_axis >= dim:
+        raise CaseError("domain.slab_axis", f"{case.domain.slab_axis} is not an axis of a {dim}D case",
+                        f"use 0 to {dim - 1}, or -1 for the longest")
+    if case.h < num.dp * (1 - 1e-9):
+        raise CaseError("numerics.coefh", f"gives h = {case.h / num.dp:.3g} dp: a kernel support of "
+                                          f"{2 * case.h / num.dp:.3g} spacings holds almost no neighbours",
+                        "use h of 1.2 to 2.5 dp (coefh = 1.2 with h_rule = 'sqrt_dim' is the default)")
     if case.domain.periodic and len(case.domain.periodic) != dim:
         raise CaseError("domain.periodic", f"expected {dim} true/false values, got {list(case.domain.periodic)}")
     if not all(isinstance(p, bool) for p in case.domain.periodic):
@@ -431,6 +523,10 @@ def _validate(case: Case) -> None:
             raise CaseError(f"{path}.frequency", "must be positive when amplitude is set")
         if w.type == "block":
             _vector(f"{path}.normal", w.normal, dim, allow_empty=False)
+            for a in range(dim):
+                if w.max[a] - w.min[a] < num.dp * (1 - 1e-9):
+                    raise CaseError(path, f"is thinner than one particle spacing along axis {a}",
+                                    "make the block wider or numerics.dp smaller")
             if abs(math.hypot(*w.normal) - 1) > 1e-6:
                 raise CaseError(f"{path}.normal", f"must be a unit vector, got {list(w.normal)}")
         for side in w.open_sides:
@@ -446,6 +542,8 @@ def _validate(case: Case) -> None:
                         raise CaseError(path, f"its {side} wall ({thick:.4g} m thick: a kernel support) reaches "
                                               f"beyond the domain", f"move domain.{'min' if sign < 0 else 'max'} "
                                               f"along {'xyz'[a]} to {inner + sign * (thick + num.dp):.4g} or beyond")
+    _validate_wall_overlaps(case)
+    _validate_periodic_lattice(case)
     _validate_hydrostatic(case)
     _validate_grid(case)
     _validate_stability(case)

@@ -48,24 +48,25 @@ def count_particles(case: Case) -> int:
     """The number of particles build_particles makes, counted from the lattice without building it (for the
     memory check before a build)."""
     dp = case.numerics.dp
-    total = 0
-    for b in case.fluid.blocks:
-        total += math.prod(_points_along(b.min[a], b.max[a], dp) for a in range(case.dim))
-    for w in case.walls:
-        if w.type == "block":
-            total += math.prod(_points_along(w.min[a], w.max[a], dp) for a in range(case.dim))
-            continue
-        lo, hi, ext_lo, ext_hi = _box_extent(case, w)
-        outer, inner = 1, 1
-        for a in range(case.dim):
-            n = _points_along(ext_lo[a], ext_hi[a], dp)
-            outer *= n
-            # lattice points strictly inside (lo, hi) along this axis, as box_wall's test selects them
-            first = math.floor((lo[a] - ext_lo[a]) / dp - 0.5) + 1
-            last = math.ceil((hi[a] - ext_lo[a]) / dp - 0.5) - 1
-            inner *= max(min(last, n - 1) - max(first, 0) + 1, 0)
-        total += outer - inner
-    return total
+    total = sum(math.prod(_points_along(b.min[a], b.max[a], dp) for a in range(case.dim)) for b in case.fluid.blocks)
+    return total + sum(count_wall_particles(case, w) for w in case.walls)
+
+
+def count_wall_particles(case: Case, w: Wall) -> int:
+    """The particles box_wall or block_wall makes for the wall, counted from the lattice."""
+    dp = case.numerics.dp
+    if w.type == "block":
+        return math.prod(_points_along(w.min[a], w.max[a], dp) for a in range(case.dim))
+    lo, hi, ext_lo, ext_hi = _box_extent(case, w)
+    outer, inner = 1, 1
+    for a in range(case.dim):
+        n = _points_along(ext_lo[a], ext_hi[a], dp)
+        outer *= n
+        # lattice points strictly inside (lo, hi) along this axis, as box_wall's test selects them
+        first = math.floor((lo[a] - ext_lo[a]) / dp - 0.5) + 1
+        last = math.ceil((hi[a] - ext_lo[a]) / dp - 0.5) - 1
+        inner *= max(min(last, n - 1) - max(first, 0) + 1, 0)
+    return outer - inner
 
 
 def box_wall(case: Case, wall: Wall):

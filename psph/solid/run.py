@@ -29,10 +29,19 @@ from psph.validation.structural import structural_metrics
 ENERGIES = ("kinetic_energy", "strain_energy", "load_potential", "dissipated", "boundary_work")
 
 
+class _Stopped(Exception):
+    """A stop request ended the time history after `step`."""
+
+    def __init__(self, step: int):
+        super().__init__(step)
+        self.step = step
+
+
 class SolidRun:
-    def __init__(self, case, case_toml: str, out_dir, log=print, n_ranks: int = 1):
+    def __init__(self, case, case_toml: str, out_dir, log=print, n_ranks: int = 1, stop_request=None):
         self.case, self.case_toml, self.out = case, case_toml, Path(out_dir)
         self.log, self.n_ranks = log, n_ranks
+        self.stop_request = stop_request   # SIGINT/SIGTERM end the time history at the end of a step
         self.model = build_model(case)
         n = case.solid_numerics
         self.newton = NewtonSettings(tolerance=n.newton_tolerance, max_iterations=n.newton_max_iterations,
@@ -65,6 +74,10 @@ class SolidRun:
         except SimulationDiverged as exc:
             status, message, steps = "diverged", str(exc), len(self.times) - 1
             self.say(f"stopped: {exc}; the last good state is the last snapshot and time-series row")
+        except _Stopped as stop:
+            status, steps = "interrupted", stop.step
+            message = f"stopped by {self.stop_request.name} at step {stop.step}, t = {self.times[-1]:.6g} s"
+            self.say(f"interrupted: {message}; the output so far is kept (a structure-only case does not restart)")
         wall = time.perf_counter() - wall0
         self.series.close()
         metrics = self._metrics() if status == "completed" else {}
@@ -93,12 +106,15 @@ class SolidRun:
         next_out, next_row, last_progress = out_every, run.series_interval, wall0
         for step in range(1, total + 1):
             its = nm.step()
-            if nm.t >= next_row * (1 - 1e-12) or step == total:
+            stop = self.stop_request is not None and self.stop_request.requested
+            if nm.t >= next_row * (1 - 1e-12) or step == total or stop:
                 self._record(step, nm, its)
                 next_row = nm.t + run.series_interval
-            if nm.t >= next_out * (1 - 1e-12) or step == total:
+            if nm.t >= next_out * (1 - 1e-12) or step == total or stop:
                 self._snapshot(nm)
                 next_out += out_every
+            if stop:
+                raise _Stopped(step)
             now = time.perf_counter()
             if now - last_progress >= run.progress_interval:
                 rate = step / (now - wall0)
