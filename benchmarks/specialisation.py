@@ -81,7 +81,8 @@ def scene_features(args, dp, out: Path) -> list[dict]:
         (out / f"{name}.toml").write_text(CUBE.format(name=name, periodic=periodic, walls=walls, lo=lo, hi=hi,
                                                       dp=cube_dp))
     runs = [("dam-break set (reference)", "dam-break-3d", dp, [], None),
-            ("  gravity off", "dam-break-3d", dp, ["fluid.gravity=[0.0, 0.0, 0.0]", "fluid.hydrostatic_start=false"],
+            ("  gravity off", "dam-break-3d", dp, ["fluid.gravity=[0.0, 0.0, 0.0]", "fluid.hydrostatic_start=false",
+                                                  "case.validation=none"],
              None),
             ("  not periodic in z", "dam-break-3d", dp, ["domain.periodic=[false, false, false]"], None),
             ("  communicator of one (MPI to itself)", "dam-break-3d", dp, [], MPI.COMM_WORLD),

@@ -130,6 +130,15 @@ def _set_threads(requested, local: int) -> None:
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
 
 
+def _environment_problem() -> str | None:
+    """Settings in the environment that would break numba as it is imported (before any of it is)."""
+    threads = os.environ.get("NUMBA_NUM_THREADS")
+    if threads is not None and not (threads.strip().isdigit() and int(threads) >= 1):
+        return (f"the environment sets NUMBA_NUM_THREADS={threads!r}, which must be a whole number >= 1 "
+                f"(unset it, or give --threads N)")
+    return None
+
+
 def _launcher_size() -> int:
     """How many processes an MPI launcher says it started (MPICH/Hydra: PMI_SIZE; Open MPI: OMPI_COMM_WORLD_SIZE)."""
     for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE"):
@@ -256,6 +265,9 @@ def _bench(argv) -> int:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    problem = _environment_problem()
+    if problem:
+        return _error(problem)
     if argv[:1] == ["bench"]:
         return _bench(argv[1:])
     args = _parser().parse_args(argv)
@@ -347,6 +359,10 @@ def _run_case(args, argv, stop) -> int:
     if args.threads is not None and args.threads < 1:
         return _error(f"--threads: must be at least 1, got {args.threads} (or leave it out: cores / ranks on the "
                       f"node)")
+    if args.steps is not None and args.steps < 1:
+        return _error(f"--steps: must be at least 1, got {args.steps} (leave it out to run to run.t_end)")
+    if args.steps is not None and args.t_end is not None:
+        _warn("--t-end has no effect with --steps (a run of a step count ignores its end time)")
     if args.out is not None and not args.out.strip():
         return _error("--out: an empty path (give a folder for the output, or leave --out out for runs/CASE)")
     try:
@@ -393,6 +409,8 @@ def _run_case(args, argv, stop) -> int:
         sim = Simulation(case, toml_text, out, comm=comm, restart=args.restart, log=log, stop_request=stop)
     except (CaseError, CheckpointError, DecompositionError) as exc:
         return _error(str(exc))
+    for note in sim.notes:
+        _warn(note)
     with _holding(out, args, comm, log) as held:
         if not held:
             return EXIT_BAD_INPUT

@@ -458,6 +458,35 @@ def _validate_periodic_lattice(case: Case) -> None:
                                            f"close or too far apart", f"use dp = {length:g} / n, e.g. {good:.6g}")
 
 
+def _validation_problem(case: Case) -> tuple[str, str] | None:
+    """What the case lacks for the reference it names (problem, fix); None if nothing."""
+    v, fl = case.case.validation, case.fluid
+    if v == "none":
+        return None
+    if v not in FLUID_VALIDATIONS:
+        return (f"{v!r} is the reference of a structure-only case", f"use one of {', '.join(FLUID_VALIDATIONS)}")
+    if v in ("hydrostatic", "dam_break", "poiseuille") and not any(case.gravity):
+        return f"the {v} reference needs gravity (or the body force that drives the flow)", "set fluid.gravity"
+    if v == "poiseuille" and not (case.periodic[0] and num_laminar(case)):
+        return ("the Poiseuille reference is a channel periodic along x with laminar viscosity",
+                "set domain.periodic along x and numerics.viscosity = 'laminar'")
+    if v == "taylor_green":
+        fills = len(fl.blocks) == 1 and all(abs(fl.blocks[0].min[a] - case.domain.min[a]) < 1e-12
+                                            and abs(fl.blocks[0].max[a] - case.domain.max[a]) < 1e-12
+                                            for a in range(case.dim))
+        if fl.initial_flow != "taylor_green" or not all(case.periodic) or not fills:
+            return ("the Taylor-Green reference is its vortex on one fluid block filling a periodic domain",
+                    "set fluid.initial_flow = 'taylor_green', domain.periodic all true, the block = the domain")
+    return None
+
+
+def num_laminar(case: Case) -> bool:
+    return case.numerics.viscosity == "laminar" and case.fluid.nu > 0
+
+
+FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break")
+
+
 def _validate_grid(case: Case) -> None:
     """The neighbour grid the case implies: a supported cell_split, and a cell count that fits the keys."""
     from psph.neighbours import max_cell_split
@@ -475,6 +504,8 @@ def _validate_hydrostatic(case: Case) -> None:
         return
     g = case.gravity
     gmag = math.sqrt(sum(x * x for x in g))
+    if gmag == 0:
+        return   # the stability checks refuse a hydrostatic start without gravity
     up = [-x / gmag for x in g]
     top = max(sum(u * (b.max[a] if u > 0 else b.min[a]) for a, u in enumerate(up)) for b in fl.blocks)
     if fl.free_surface_height < top - 0.5 * case.numerics.dp:
@@ -544,9 +575,12 @@ def _validate(case: Case) -> None:
                                               f"along {'xyz'[a]} to {inner + sign * (thick + num.dp):.4g} or beyond")
     _validate_wall_overlaps(case)
     _validate_periodic_lattice(case)
-    _validate_hydrostatic(case)
     _validate_grid(case)
     _validate_stability(case)
+    _validate_hydrostatic(case)
+    problem = _validation_problem(case)
+    if problem:
+        raise CaseError("case.validation", *problem)
 
 
 def wall_layers_for(h: float, dp: float, layers: int) -> int:
@@ -595,6 +629,10 @@ def _validate_stability(case: Case) -> None:
                             f"{num.dt_fixed:g} s exceeds the stability limit {min(limits):.3g} s "
                             "(acoustic h/c0 or viscous 0.125 h^2/nu)",
                             f"use at most {num.cfl * min(limits):.3g} s, or 0 for a variable step")
+    if num.dt_fixed > 0 and not case.run.steps and case.run.t_end / num.dt_fixed > MAX_COUNT:
+        raise CaseError("numerics.dt_fixed", f"{num.dt_fixed:g} s would take {case.run.t_end / num.dt_fixed:.3g} "
+                                             f"steps to reach t_end = {case.run.t_end:g} s",
+                        "use a larger dt_fixed (or 0 for the stable variable step), or a shorter run.t_end")
     lo, hi = num.density_band
     if not 0 < lo < 1 < hi:
         raise CaseError("numerics.density_band", f"expected [low, high] with 0 < low < 1 < high, got {[lo, hi]}")
@@ -654,6 +692,10 @@ def inert_settings(case: Case) -> list[str]:
     if not math.isnan(fl.free_surface_height) and not fl.hydrostatic_start:
         notes.append(f"fluid.free_surface_height = {fl.free_surface_height!r} has no effect without "
                      f"fluid.hydrostatic_start (set fluid.hydrostatic_start = true)")
+    run = case.run
+    if run.output_interval > run.t_end and not run.steps:
+        notes.append(f"run.output_interval = {run.output_interval!r} s is longer than run.t_end = {run.t_end!r} s: "
+                     f"only the first and last snapshots are written")
     for i, w in enumerate(case.walls):
         if w.frequency and not w.amplitude:
             notes.append(f"walls[{i}].frequency = {w.frequency!r} has no effect without an amplitude "
@@ -699,6 +741,8 @@ def load_toml(text: str, source: str = "case") -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(source, f"is not valid TOML: {exc}", "fix the syntax at the line shown") from None
+    except RecursionError:
+        raise CaseError(source, "nests lists or tables too deeply to read", "a case needs a few levels at most") from None
 
 
 def _coerce(text: str):

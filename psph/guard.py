@@ -29,6 +29,10 @@ class StabilityGuard:
         if problems:
             raise SimulationDiverged(f"step {step}, t = {t:.6g} s: {problems[0]}")
 
+    def state_problem(self, ps) -> str:
+        """The first thing wrong with a state on any rank ('' if nothing is): the same on every rank."""
+        return next((p for p in self.dec.allgather(self._state_problem(ps)) if p), "")
+
     def _local_problem(self, ps, dt: float) -> str:
         num = self.case.numerics
         if not np.isfinite(dt) or dt <= 0:
@@ -39,6 +43,9 @@ class StabilityGuard:
             return (f"time step collapsed to {dt:.3g} s ({dt / self.dt_first:.2e} of the first step; "
                     f"likely cause: particles crushed together or a sound speed too low; "
                     f"try a smaller numerics.cfl or a larger numerics.sound_speed)")
+        return self._state_problem(ps)
+
+    def _state_problem(self, ps) -> str:
         gid = ps["gid"]
         for name in ("pos", "vel", "rho"):
             v = ps[name]

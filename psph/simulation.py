@@ -20,7 +20,7 @@ from psph.cases.build import build_particles, wall_layers
 from psph.config import Case
 from psph.decomposition import Decomposition
 from psph.diagnostics import pair_counts
-from psph.errors import CaseError, SimulationDiverged
+from psph.errors import CaseError, CheckpointError, SimulationDiverged
 from psph.guard import StabilityGuard
 from psph.integrate import Integrator
 from psph.io import hdf5, paraview
@@ -55,6 +55,7 @@ class Simulation:
         self.t, self.step_index, self.next_output, self.snap_index = 0.0, 0, 0.0, 0
         self.next_series = 0.0
         self.pvd_entries = []
+        self.notes = []   # what the user should hear of (rank 0 says them): e.g. what a checkpoint held unused
         if restart is not None:
             self.ps = self._from_checkpoint(restart)
         else:
@@ -64,6 +65,10 @@ class Simulation:
         self.rhs = FluidRHS(case, self.dec)
         self.integrator = Integrator(case, self.rhs, self.dec)
         self.guard = StabilityGuard(case, self.dec)
+        if restart is not None:
+            problem = self.guard.state_problem(self.ps)
+            if problem:
+                raise CheckpointError(f"checkpoint {restart} holds a state the run cannot continue from: {problem}")
         self.observer = make_observer(case)
         run = case.run
         self.output_interval = run.output_interval or run.t_end / 10
@@ -103,7 +108,19 @@ class Simulation:
                             "restart with the case (and --dp) the checkpoint was written with")
         self.ps = expected   # the fields a fresh start of this case would hold, to check the file against
         self._add_state_fields()
-        hdf5.check_against(path, fields, expected.fields)
+        unused = hdf5.check_against(path, fields, expected.fields, constant=STEADY_FIELDS)
+        if unused:
+            self.notes.append(f"checkpoint {path}: dataset(s) {', '.join(unused)} not used by this case, ignored")
+        if attrs["case_name"] != self.case.case.name:
+            self.notes.append(f"checkpoint {path} was written by case {attrs['case_name']!r}; continuing it as "
+                              f"{self.case.case.name!r}, whose particles it matches")
+        run = self.case.run
+        if run.steps and attrs["step"] >= run.steps:
+            raise CaseError("run.steps", f"the checkpoint is at step {attrs['step']}, at or past the {run.steps} "
+                                         f"steps asked for", f"ask for more steps (--steps above {attrs['step']})")
+        if not run.steps and attrs["time"] >= run.t_end * (1 - 1e-12):
+            raise CaseError("run.t_end", f"the checkpoint is at t = {attrs['time']:.6g} s, at or past t_end = "
+                                         f"{run.t_end:g} s", "ask for a later --t-end")
         self.t = attrs["time"]
         self.step_index = attrs["step"]
         self.next_output = attrs["next_output"]

@@ -20,6 +20,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
 from psph import __version__
 from psph.errors import CheckpointError
 
@@ -27,12 +32,12 @@ SNAPSHOT_FIELDS = ("pos", "vel", "rho", "mass", "kind")
 KINDS = (0, 1)   # fluid, wall
 # checkpoint attributes: name -> (type, check, what it must be)
 CHECKPOINT_ATTRS = {
-    "time": (float, lambda v: math.isfinite(v) and v >= 0, "a finite time >= 0"),
+    "time": (float, lambda v: 0 <= v < 1e100, "a finite time >= 0"),
     "step": (int, lambda v: v >= 0, "a step count >= 0"),
     "dim": (int, lambda v: v in (2, 3), "2 or 3"),
-    "next_output": (float, math.isfinite, "a finite time"),
-    "next_series": (float, math.isfinite, "a finite time"),
-    "snap_index": (int, lambda v: v >= 0, "a snapshot count >= 0"),
+    "next_output": (float, lambda v: v >= 0, "a finite time >= 0"),
+    "next_series": (float, lambda v: v >= 0, "a finite time >= 0"),
+    "snap_index": (int, lambda v: 0 <= v < 10 ** 8, "a snapshot count from 0 to 1e8"),
 }
 TMP_MARK = ".tmp"
 
@@ -125,17 +130,32 @@ def _check_attrs(path, attrs: dict) -> None:
             raise CheckpointError(f"{path}: attribute '{name}' is {v!r}, not {what} (corrupt checkpoint; "
                                   "use an earlier one)")
         attrs[name] = kind(v)
-    if not isinstance(attrs.get("case_toml"), str):
-        raise CheckpointError(f"{path}: attribute 'case_toml' is not text (corrupt checkpoint; use an earlier one)")
+    for name in ("case_toml", "case_name", "pvd"):
+        if not isinstance(attrs.get(name), str):
+            raise CheckpointError(f"{path}: attribute '{name}' is missing or not text (corrupt checkpoint; use an "
+                                  "earlier one)")
+    try:
+        tomllib.loads(attrs["case_toml"])
+    except tomllib.TOMLDecodeError:
+        raise CheckpointError(f"{path}: attribute 'case_toml' is not the TOML of a case (corrupt checkpoint; use an "
+                              "earlier one)") from None
     try:
         pvd = json.loads(attrs.get("pvd", "[]"))
         if not isinstance(pvd, list) or not all(isinstance(e, list) and len(e) == 2 and isinstance(e[1], str)
                                                 for e in pvd):
             raise ValueError("not a list of [time, file] pairs")
+        if not all(_snapshot_file(e[1]) for e in pvd):
+            raise ValueError("a file outside the run's snapshots folder")
     except (TypeError, ValueError) as exc:
         raise CheckpointError(f"{path}: attribute 'pvd' is not a JSON list of [time, file] pairs ({exc}; "
                               "corrupt checkpoint, use an earlier one)") from None
     attrs["pvd"] = pvd
+
+
+def _snapshot_file(name: str) -> bool:
+    """A ParaView snapshot a run writes: snapshots/NAME.vtu, no way out of the run's folder."""
+    parts = name.split("/")
+    return len(parts) == 2 and parts[0] == "snapshots" and parts[1].endswith(".vtu") and ".." not in parts[1]
 
 
 def _check_fields(path, fields: dict, dim: int) -> None:
@@ -180,9 +200,10 @@ def _check_fields(path, fields: dict, dim: int) -> None:
         raise CheckpointError(f"{path}: a density or mass is not positive (corrupt checkpoint)")
 
 
-def check_against(path, fields: dict, expected: dict) -> None:
+def check_against(path, fields: dict, expected: dict, constant=()) -> list[str]:
     """The checkpoint holds the particles and fields the case builds: the same ids, every field the case
-    needs with the same columns (fields the case does not use are reported, so a wrong case is found)."""
+    needs with the same columns, and the `constant` fields (those no step changes: masses, kinds, ...) equal,
+    particle by particle, to the case's. Returns the fields the case does not use."""
     if len(fields["gid"]) != len(expected["gid"]) or not np.array_equal(np.sort(fields["gid"]),
                                                                        np.sort(expected["gid"])):
         raise CheckpointError(f"checkpoint {path} holds {len(fields['gid'])} particles, the case builds "
@@ -195,6 +216,13 @@ def check_against(path, fields: dict, expected: dict) -> None:
         if fields[name].shape[1:] != v.shape[1:]:
             raise CheckpointError(f"checkpoint {path}: dataset '{name}' has {fields[name].shape[1:]} columns, the "
                                   f"case needs {v.shape[1:]}: restart with the case the checkpoint was written with")
+    mine, theirs = np.argsort(fields["gid"]), np.argsort(expected["gid"])
+    for name in constant:
+        if name in expected and not np.array_equal(fields[name][mine], expected[name][theirs]):
+            raise CheckpointError(f"checkpoint {path}: its particles' {name} differ from those the case builds "
+                                  f"(another density, spacing or wall set?): restart with the case (and --dp, --set) "
+                                  f"the checkpoint was written with")
+    return sorted(k for k in fields if k not in expected)
 
 
 def ordered_by_id(fields: dict) -> dict:

@@ -194,6 +194,44 @@ def _validate(case: SolidCase) -> None:
             raise CaseError(f"[{name}]", "belongs to a [wing]", f"drop [{name}] or describe a [wing]")
     {"solid": _validate_strip, "membrane": _validate_membrane, "wing": _validate_wing}[kind](case)
     _validate_numerics(case)
+    _validate_reference(case)
+
+
+def _reference_fits(case: SolidCase, validation: str) -> bool:
+    kind, n = case.structure, case.solid_numerics
+    if validation in ("turek_hron_csm1", "turek_hron_csm2"):
+        return kind == "solid" and case.solid.geometry == "turek_hron_beam" and n.analysis == "static"
+    if validation == "turek_hron_csm3":
+        return kind == "solid" and case.solid.geometry == "turek_hron_beam" and n.analysis == "dynamic"
+    if validation == "cantilever_elastica":
+        return kind == "solid" and case.solid.geometry == "cantilever" and n.analysis == "static"
+    if validation == "hencky_membrane":
+        return kind == "membrane"
+    if validation == "quasi_flexible_static":
+        return kind == "wing" and case.wing.model == "quasi_flexible"
+    if validation == "energy_balance":
+        return n.analysis == "dynamic"
+    return validation == "none"
+
+
+REFERENCE_NEEDS = {
+    "turek_hron_csm1": "a [solid] with geometry = 'turek_hron_beam', static",
+    "turek_hron_csm2": "a [solid] with geometry = 'turek_hron_beam', static",
+    "turek_hron_csm3": "a [solid] with geometry = 'turek_hron_beam', dynamic",
+    "cantilever_elastica": "a [solid] with geometry = 'cantilever', static",
+    "hencky_membrane": "a [membrane]",
+    "quasi_flexible_static": "a [wing] with model = 'quasi_flexible'",
+    "energy_balance": "a dynamic analysis",
+}
+
+
+def _validate_reference(case: SolidCase) -> None:
+    v = case.case.validation
+    if not _reference_fits(case, v):
+        need = REFERENCE_NEEDS.get(v)
+        raise CaseError("case.validation", f"the {v!r} reference needs {need}" if need else
+                        f"{v!r} is the reference of a fluid case",
+                        "set case.validation to the structure's reference, or 'none'")
 
 
 def _validate_numerics(case: SolidCase) -> None:

@@ -1,6 +1,7 @@
 """Reference solutions (psph.validation.references) and per-case observers on fields with known errors."""
 
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
@@ -26,14 +27,15 @@ def read_refdata(name):
 
 
 def make_case(validation, dim=2, domain_max=1.0, block_max=1.0, gravity=(), extra="", dp=0.05):
-    """A minimal case: domain [0, domain_max], one fluid block [0, block_max] (scalars fill every axis)."""
+    """A minimal case: domain [0, domain_max], one fluid block [0, block_max] (scalars fill every axis), with the
+    reference `validation` set after parsing: an observer is checked here on fields made up for it, not on a
+    case the reference fits (which parse_case would ask for)."""
     def vec(x):
         return list(x) if isinstance(x, (list, tuple)) else [float(x)] * dim
     text = f"""
 [case]
 name = "t"
 dim = {dim}
-validation = "{validation}"
 [domain]
 min = {vec(0.0)}
 max = {vec(domain_max)}
@@ -48,7 +50,8 @@ sound_speed = 100.0
 [run]
 t_end = 1.0
 """
-    return parse_case(load_toml(text))
+    case = parse_case(load_toml(text))
+    return dataclasses.replace(case, case=dataclasses.replace(case.case, validation=validation))
 
 
 def down(dim, g=9.81):
