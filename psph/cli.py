@@ -21,7 +21,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
-        prog="psph",
+        prog="psph", allow_abbrev=False,   # an abbreviation would slip past the resume line's edits
         description="Weakly compressible SPH for flexible flapping wings. "
                     "Run a built-in case by name or a TOML case file; `mpirun -n N psph CASE` runs on N ranks.",
         epilog="psph bench [--quick] runs the benchmarks (python -m benchmarks, installed with psph). Output (in --out): summary.json, timeseries.csv, log.txt, snapshots/*.h5 and *.vtu, "
@@ -164,7 +164,7 @@ def _out_problem(out: Path, overwrite: bool, restart: bool, case_name: str) -> s
 
 
 def _out_path_problem(out: Path, overwrite: bool, restart: bool, case_name: str) -> str | None:
-    from psph.io.lock import holder_of
+    from psph.io.lock import busy_message, holder_of
 
     if out.exists() and not out.is_dir():
         return f"--out {out} is not a directory (it is a file or a device): give a folder for the run's output"
@@ -179,7 +179,7 @@ def _out_path_problem(out: Path, overwrite: bool, restart: bool, case_name: str)
         return f"--out {out}: cannot create a folder in {parent} ({exc.strerror}): give another --out"
     busy = holder_of(out)
     if busy:
-        return f"output directory {out} is in use by a running psph ({busy}); wait for it to end, or use another --out"
+        return busy_message(out, busy)
     if not restart and not overwrite and out.exists() and any(out.iterdir()):
         return f"output directory {out} holds an earlier run; use another --out, or --overwrite to replace it"
     if restart and out.exists():
@@ -216,13 +216,10 @@ def _continued_run_problem(out: Path, case_name: str) -> str | None:
     return None
 
 
-RUN_FILES = ("summary.json", "timeseries.csv", "log.txt", "checkpoint.h5", "last_good.h5", "particles.pvd",
-             "case.toml", "solid.pvd", "tip_displacement.png")
-SNAPSHOT_FILES = ("snap_*.h5", "snap_*.vtu", "last_good.h5", "solid_*.vtu")
-
-
 def _clear_earlier_run(out: Path, restart: bool):
     """--overwrite: remove the files a run writes, and nothing else a user keeps there."""
+    from psph.io.layout import RUN_FILES, SNAPSHOT_FILES
+
     if restart or not out.exists():
         return
     for f in RUN_FILES:
@@ -286,11 +283,12 @@ def main(argv=None) -> int:
         return _error("stopped at once by a second Ctrl-C, without a checkpoint of this moment (the last periodic "
                       "one, if any, is in --out)", 130)
     except MemoryError:
-        return _stop_all(_error("ran out of memory: use a larger numerics.dp, fewer ranks per node or a bigger "
-                                "machine", EXIT_BAD_INPUT))
+        return _stop_all(_error_here("ran out of memory: use a larger numerics.dp, fewer ranks per node or a bigger "
+                                     "machine"))
     except OSError as exc:   # the disk is full, a folder vanished, a permission changed under the run
-        print(f"psph: error: {exc.filename or ''}: {exc.strerror or exc} (the output written so far is kept; fix "
-              f"that, then continue from the last checkpoint with --restart)", file=sys.stderr, flush=True)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"psph: error: {where}{exc.strerror or exc} (what was written before is kept; fix that and run again, "
+              f"or continue from the last checkpoint with --restart)", file=sys.stderr, flush=True)
         return _stop_all(1)
     except Exception as exc:   # a bug, not bad input: one line, and the traceback kept for the report
         if os.environ.get("PSPH_DEBUG"):
@@ -339,13 +337,16 @@ def _resume_command(argv, out: Path, ranks: int) -> str:
             continue
         kept.append(a)
     launcher = ["mpirun", "-n", str(ranks)] if ranks > 1 else []
-    return shlex.join([*launcher, "psph", *kept, "--restart", str(out / "checkpoint.h5"), "--out", str(out)])
+    from psph.io.layout import CHECKPOINT
+
+    return shlex.join([*launcher, "psph", *kept, "--restart", str(out / CHECKPOINT), "--out", str(out)])
 
 
 def _run(args, argv) -> int:
     from psph.interrupt import StopRequest
 
-    stop = StopRequest().install()   # from here on Ctrl-C and SIGTERM end a run cleanly
+    stop = StopRequest(on_signal=lambda name: _notice(
+        f"{name}: stopping at the end of this step and writing a checkpoint (Ctrl-C again stops at once)")).install()
     try:
         return _run_case(args, argv, stop)
     finally:
@@ -353,22 +354,23 @@ def _run(args, argv) -> int:
 
 
 def _run_case(args, argv, stop) -> int:
-    from psph.decomposition.world import agreed, ranks_on_node
+    from psph.decomposition.world import agreed, first_of, ranks_on_node
     from psph.errors import CaseError, CheckpointError
+    from psph.io.layout import LAST_GOOD
 
     if args.threads is not None and args.threads < 1:
         return _error(f"--threads: must be at least 1, got {args.threads} (or leave it out: cores / ranks on the "
                       f"node)")
     if args.steps is not None and args.steps < 1:
         return _error(f"--steps: must be at least 1, got {args.steps} (leave it out to run to run.t_end)")
-    if args.steps is not None and args.t_end is not None:
-        _warn("--t-end has no effect with --steps (a run of a step count ignores its end time)")
     if args.out is not None and not args.out.strip():
         return _error("--out: an empty path (give a folder for the output, or leave --out out for runs/CASE)")
     try:
         case, toml_text = load(args)
     except CaseError as exc:
         return _error(str(exc))
+    if args.steps is not None and args.t_end is not None:
+        _warn("--t-end has no effect with --steps (a run of a step count ignores its end time)")
     comm = _mpi().COMM_WORLD
     rank = comm.Get_rank()
     launched = _launcher_size()
@@ -386,23 +388,31 @@ def _run_case(args, argv, stop) -> int:
         return _error(problem)
     from psph.solid.config import SolidCase
 
-    if isinstance(case, SolidCase):
+    if isinstance(case, SolidCase):   # it runs on rank 0 alone, so rank 0's memory decides
         from psph.resources import check_structure_fits
 
-        try:
-            check_structure_fits(case)
-        except CaseError as exc:
-            return _error(str(exc))
+        problem = None
+        if rank == 0:
+            try:
+                check_structure_fits(case)
+            except CaseError as exc:
+                problem = str(exc)
+        problem = agreed(comm, problem)
+        if problem:
+            return _error(problem)
         return _run_structure(case, toml_text, out, args, comm, log, stop)
     from psph.config import inert_settings
     from psph.decomposition.slabs import DecompositionError
     from psph.resources import check_fits
     from psph.simulation import Simulation
 
-    try:
-        fits = check_fits(case, ranks_on_node=local, ranks=comm.Get_size())
+    try:   # each node knows its own memory: the first rank that finds too little stops them all
+        fits, problem = check_fits(case, ranks_on_node=local, ranks=comm.Get_size()), None
     except CaseError as exc:
-        return _error(str(exc))
+        fits, problem = {"warning": ""}, f"rank {rank}: {exc}" if comm.Get_size() > 1 else str(exc)
+    problem = first_of(comm, problem)
+    if problem:
+        return _error(problem)
     for note in inert_settings(case) + ([fits["warning"]] if fits["warning"] else []):
         _warn(note)
     try:  # built first: slabs that cannot be cut or a bad checkpoint stop here, before --out is touched
@@ -411,7 +421,12 @@ def _run_case(args, argv, stop) -> int:
         return _error(str(exc))
     for note in sim.notes:
         _warn(note)
-    with _holding(out, args, comm, log) as held:
+    early = first_of(comm, stop.signal)
+    if early:   # a signal while the case was built: stop before --out is touched
+        stop.adopt(early)
+        _notice(f"stopped by {stop.name} before the run began; nothing was written")
+        return stop.exit_status
+    with _holding(out, args, comm) as held:
         if not held:
             return EXIT_BAD_INPUT
         try:
@@ -422,7 +437,7 @@ def _run_case(args, argv, stop) -> int:
         _notice(f"{summary['message']}; continue with: {_resume_command(argv, out, comm.Get_size())}")
         return stop.exit_status
     if summary["status"] != "completed":
-        _notice(f"diverged: {summary['message']}; the state of the step before is in {out / 'last_good.h5'}, "
+        _notice(f"diverged: {summary['message']}; the state of the step before is in {out / LAST_GOOD}, "
                 f"a checkpoint to continue from (--restart) with gentler settings")
         return EXIT_DIVERGED
     return EXIT_OK
@@ -431,8 +446,8 @@ def _run_case(args, argv, stop) -> int:
 class _holding:
     """Rank 0 locks --out for the run (and clears an earlier run there); every rank learns whether it may go on."""
 
-    def __init__(self, out, args, comm, log):
-        self.out, self.args, self.comm, self.log = out, args, comm, log
+    def __init__(self, out, args, comm):
+        self.out, self.args, self.comm = out, args, comm
         self.lock = None
 
     def __enter__(self) -> bool:
@@ -448,8 +463,9 @@ class _holding:
             except OSError as exc:
                 problem = f"--out {self.out}: cannot create it ({exc.strerror}): give another --out"
             else:
-                if self.lock.stale_message():
-                    _warn(self.lock.stale_message())
+                for note in (self.lock.stale_message(), self.lock.unsupported):
+                    if note:
+                        _warn(note)
                 _clear_earlier_run(self.out, self.args.restart is not None)
         problem = agreed(self.comm, problem)
         if problem is not None:
@@ -481,7 +497,7 @@ def _run_structure(case, toml_text, out, args, comm, log, stop) -> int:
     if problem is not None:
         return _error(problem)
     status = "completed"
-    with _holding(out, args, comm, log) as held:
+    with _holding(out, args, comm) as held:
         if not held:
             return EXIT_BAD_INPUT
         if run is not None:

@@ -329,14 +329,14 @@ def _overlap(a, b, dim):
     return all(a.min[k] < b.max[k] and b.min[k] < a.max[k] for k in range(dim))
 
 
-CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._ -]*")
 
 
 def check_case_name(name: str) -> None:
     """A case name names the default output folder runs/NAME: a plain name, never a path."""
     if not CASE_NAME.fullmatch(name) or len(name) > 100:
         raise CaseError("case.name", f"{name!r} is not a plain name",
-                        "it names the folder runs/NAME: use letters, digits, '.', '_' and '-', with no '/' or leading '.'")
+                        "it names the folder runs/NAME: use letters, digits, spaces, '.', '_' and '-', with no '/' or leading '.'")
 
 
 def box_wall_extent(case: Case, wall: Wall) -> tuple[tuple, tuple]:
@@ -376,7 +376,6 @@ def _wall_region(case: Case, w: Wall) -> str:
 
 def _validate_walls_and_periodicity(case: Case, i: int, w: Wall) -> None:
     path, dim = f"walls[{i}]", case.dim
-    lo, hi = (w.min, w.max) if w.type == "block" else box_wall_extent(case, w)
     for a in range(dim):
         axis = "xyz"[a]
         if w.type == "box" and case.periodic[a]:
@@ -385,7 +384,7 @@ def _validate_walls_and_periodicity(case: Case, i: int, w: Wall) -> None:
                 raise CaseError(path, f"its {' and '.join(closed)} side lies across the periodic {axis} axis "
                                       f"(the flow wraps through it)", f"add {closed} to open_sides, or make "
                                                                       f"domain.periodic false along {axis}")
-        if w.type == "block" and (lo[a] < case.domain.min[a] - 1e-12 or hi[a] > case.domain.max[a] + 1e-12):
+        if w.type == "block" and (w.min[a] < case.domain.min[a] - 1e-12 or w.max[a] > case.domain.max[a] + 1e-12):
             raise CaseError(path, f"lies outside the domain along {axis}", "enlarge [domain] or move the wall")
     for j, b in enumerate(case.fluid.blocks):
         if _block_in_wall(case, b, w):
@@ -488,7 +487,8 @@ FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_b
 
 
 def _validate_grid(case: Case) -> None:
-    """The neighbour grid the case implies: a supported cell_split, and a cell count that fits the keys."""
+    """The neighbour grid the case implies: a cell_split the kernels' row buffer supports (the cell count is
+    psph.resources' to check, with the memory)."""
     from psph.neighbours import max_cell_split
 
     num = case.numerics
@@ -529,8 +529,6 @@ def _validate(case: Case) -> None:
                         "use h of 1.2 to 2.5 dp (coefh = 1.2 with h_rule = 'sqrt_dim' is the default)")
     if case.domain.periodic and len(case.domain.periodic) != dim:
         raise CaseError("domain.periodic", f"expected {dim} true/false values, got {list(case.domain.periodic)}")
-    if not all(isinstance(p, bool) for p in case.domain.periodic):
-        raise CaseError("domain.periodic", "expected true or false per axis")
     _vector("fluid.gravity", case.fluid.gravity, dim)
     for i, b in enumerate(case.fluid.blocks):
         path = f"fluid.blocks[{i}]"

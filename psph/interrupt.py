@@ -16,9 +16,10 @@ EXIT_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}   # 128 + signal number,
 class StopRequest:
     """Installed once per process; `signal` is the first signal received (None until then)."""
 
-    def __init__(self):
+    def __init__(self, on_signal=None):
         self.signal: int | None = None
         self._previous = {}
+        self._on_signal = on_signal   # called with the signal's name when the first one arrives
 
     def install(self) -> "StopRequest":
         for sig in EXIT_STATUS:
@@ -36,7 +37,15 @@ class StopRequest:
     def _note(self, signum, frame):
         if self.signal is not None and signum == signal.SIGINT:
             raise KeyboardInterrupt   # the second Ctrl-C: the user will not wait
+        first = self.signal is None
         self.signal = signum
+        if first and self._on_signal is not None:
+            self._on_signal(self.name)
+
+    def adopt(self, signum: int) -> None:
+        """Take a signal another rank received as this rank's own."""
+        if self.signal is None:
+            self.signal = signum
 
     @property
     def requested(self) -> bool:

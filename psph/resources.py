@@ -6,13 +6,14 @@ fails half-way through the build (or by the kernel's out-of-memory killer).
 
 from __future__ import annotations
 
+import math
 import os
 
 from psph.errors import CaseError
 
-# Peak bytes per particle of a run: the state, the neighbour phase's sorted copies and the pair kernel's
-# lanes (benchmarks.throughput measures 310-440 depending on precision and size), with room for the build's
-# temporaries. Every rank builds the whole case before it keeps its slab, so the build counts once per rank.
+# Peak bytes per particle of a run: the state, the neighbour phase's sorted copies, the pair kernel's lanes and
+# the copy kept for last_good.h5, rounded up from what benchmarks.throughput measures (see the README). Every
+# rank builds the whole case before it keeps its slab, so the build counts once per rank.
 BYTES_PER_PARTICLE = 500
 BUILD_BYTES_PER_PARTICLE = 200
 CELL_BYTES = 16          # the cell-start array and its counts, per cell of the neighbour grid
@@ -38,23 +39,25 @@ def _gib(n: float) -> str:
 
 
 def estimate(case) -> dict:
-    """Particles and cells a fluid case will hold, and the bytes they need on one node."""
-    from psph.assemble import neighbour_grid
+    """Particles and neighbour cells a fluid case will hold, counted in floats (a count too large for int64 is
+    what this check is for)."""
     from psph.cases.build import count_particles
 
-    n = count_particles(case)
-    grid = neighbour_grid(case)
-    return {"particles": n, "cells": grid.n_cells}
+    support = 2 * case.h
+    cell = support / case.numerics.cell_split
+    cells = 1.0
+    for lo, hi in zip(case.domain.min, case.domain.max):   # as neighbours.Grid.covering pads the domain
+        cells *= math.ceil((hi - lo + 2 * (support + cell)) / cell)
+    return {"particles": float(count_particles(case)), "cells": cells}
 
 
 def check_fits(case, ranks_on_node: int = 1, ranks: int = 1) -> dict:
     """Refuse (CaseError on numerics.dp) a case whose particles, or whose neighbour grid, cannot fit in this
-    node's memory; returns the estimate with the bytes expected on the node."""
+    node's memory; returns the estimate, with a warning if it needs more than is free now."""
     est = estimate(case)
     n, cells = est["particles"], est["cells"]
     share = n * ranks_on_node / max(ranks, 1)
-    need = int(share * BYTES_PER_PARTICLE + ranks_on_node * (n * BUILD_BYTES_PER_PARTICLE + cells * CELL_BYTES))
-    est["bytes_on_node"] = need
+    need = share * BYTES_PER_PARTICLE + ranks_on_node * (n * BUILD_BYTES_PER_PARTICLE + cells * CELL_BYTES)
     total, available = machine_memory()
     dp = case.numerics.dp
     if need > total:
@@ -71,7 +74,9 @@ def check_fits(case, ranks_on_node: int = 1, ranks: int = 1) -> dict:
     return est
 
 
-# The structure's sparse tangent and its factorisation (fill-in included), per degree of freedom
+# The structure's sparse tangent and its factorisation, per degree of freedom: a shell mesh's tangent holds
+# about 50 entries a row, and a direct factorisation's fill-in some tens of times that; a generous bound, since
+# the check is against a mesh many times too fine, not a tight budget
 BYTES_PER_DOF = 20_000
 
 
@@ -83,7 +88,8 @@ def check_structure_fits(case) -> None:
     need = dofs * BYTES_PER_DOF
     total, _ = machine_memory()
     if need > total:
-        key = {"solid": "solid.elements_along", "membrane": "membrane.elements", "wing": "wing.element_size"}[
+        key = {"solid": "solid.elements_along", "membrane": "membrane.elements",
+               "wing": "wing.mesh" if case.structure == "wing" and case.wing.mesh else "wing.element_size"}[
             case.structure]
         raise CaseError(key, f"gives about {dofs:.3g} degrees of freedom, about {_gib(need)} for the solver, more "
                              f"than this node's {_gib(total)} of memory", "use a coarser mesh")

@@ -24,6 +24,7 @@ from psph.errors import CaseError, CheckpointError, SimulationDiverged
 from psph.guard import StabilityGuard
 from psph.integrate import Integrator
 from psph.io import hdf5, paraview
+from psph.io.layout import CHECKPOINT, LAST_GOOD
 from psph.io.summary import hms, write_summary
 from psph.io.timeseries import TimeSeries
 from psph.particles import ParticleSet
@@ -34,17 +35,16 @@ BASE_COLUMNS = ("step", "time", "dt", "kinetic_energy", "mass", "max_speed", "rh
 # fields a checkpoint must hold beyond the always-present ones, by feature
 OPTIONAL_STATE = ("tau", "vel_prev", "rho_prev", "velv")
 REBALANCE_EVERY = 50  # steps between imbalance checks
-CHECKPOINT, LAST_GOOD = "checkpoint.h5", "last_good.h5"
-# fields a step leaves as they are (it may reorder or migrate them, so they are matched by id)
-STEADY_FIELDS = ("mass", "kind", "group", "pos_ref", "offset")
+# fields a step leaves as they are (it may reorder or migrate them, so they are matched by id); not pos_ref,
+# which the periodic wrap shifts with the position
+STEADY_FIELDS = ("mass", "kind", "group", "offset")
 
 
 class Simulation:
     def __init__(self, case: Case, case_toml: str, out_dir, comm=None, restart=None, log=None,
-                 stop_after_steps: int | None = None, stop_request=None, resume_hint: str = ""):
+                 stop_after_steps: int | None = None, stop_request=None):
         self.case = case
         self.stop_request = stop_request   # a psph.interrupt.StopRequest, or None: signals are not watched
-        self.resume_hint = resume_hint     # the command line that continues this run from its checkpoint
         self.case_toml = case_toml
         self.out = Path(out_dir)
         self.dec = make_decomposition(case, comm)
@@ -55,6 +55,7 @@ class Simulation:
         self.t, self.step_index, self.next_output, self.snap_index = 0.0, 0, 0.0, 0
         self.next_series = 0.0
         self.pvd_entries = []
+        self._dt_first = None
         self.notes = []   # what the user should hear of (rank 0 says them): e.g. what a checkpoint held unused
         if restart is not None:
             self.ps = self._from_checkpoint(restart)
@@ -65,6 +66,7 @@ class Simulation:
         self.rhs = FluidRHS(case, self.dec)
         self.integrator = Integrator(case, self.rhs, self.dec)
         self.guard = StabilityGuard(case, self.dec)
+        self.guard.dt_first = self._dt_first   # the run's first step, which the dt-collapse test measures from
         if restart is not None:
             problem = self.guard.state_problem(self.ps)
             if problem:
@@ -102,10 +104,9 @@ class Simulation:
     def _from_checkpoint(self, path) -> ParticleSet:
         fields, attrs = hdf5.read_checkpoint(path)
         expected = build_particles(self.case)
-        if len(expected) != len(fields["gid"]) or attrs["dim"] != self.case.dim:
-            raise CaseError("--restart", f"checkpoint {path} holds {len(fields['gid'])} particles in "
-                                         f"{attrs['dim']}D, the case builds {len(expected)} in {self.case.dim}D",
-                            "restart with the case (and --dp) the checkpoint was written with")
+        if attrs["dim"] != self.case.dim:
+            raise CaseError("--restart", f"checkpoint {path} is of a {attrs['dim']}D case, this one is {self.case.dim}D",
+                            "restart with the case the checkpoint was written with")
         self.ps = expected   # the fields a fresh start of this case would hold, to check the file against
         self._add_state_fields()
         unused = hdf5.check_against(path, fields, expected.fields, constant=STEADY_FIELDS)
@@ -127,6 +128,7 @@ class Simulation:
         self.next_series = attrs["next_series"]
         self.snap_index = attrs["snap_index"]
         self.pvd_entries = [tuple(e) for e in attrs["pvd"]]
+        self._dt_first = attrs.get("dt_first") or None
         self.ps = self._own_part(ParticleSet(fields))
         self._add_state_fields()
         return self.ps
@@ -301,7 +303,7 @@ class Simulation:
             write_summary(self.out, summary)
             self.series.close()
             if status == "interrupted":
-                self.say(f"interrupted: {message}; checkpoint written to {self.out / 'checkpoint.h5'}")
+                self.say(f"interrupted: {message}; checkpoint written to {self.out / CHECKPOINT}")
             else:
                 self.say(f"{status}: {self.step_index - start_step} steps to t = {self.t:.6g} s in {wall:.1f} s "
                          f"({summary['particle_steps_per_second']:.3g} particle-steps/s); output in {self.out}")
@@ -312,12 +314,16 @@ class Simulation:
         clock decides the wall-time checkpoints (each rank's own clock could split them over a collective)."""
         interval = self.case.run.checkpoint_interval
         due = self.root and bool(interval) and since_checkpoint >= interval
-        return self.dec.any(self.stop_request is not None and self.stop_request.requested, due)
+        signum = self.stop_request.signal or 0 if self.stop_request is not None else 0
+        signum, due = self.dec.maxima(signum, int(due))
+        if signum:   # every rank stops, and names the signal, though it may have reached one rank alone
+            self.stop_request.adopt(signum)
+        return bool(signum), bool(due)
 
     def _counters(self) -> dict:
         """Where a run stands, beyond the particles: what a checkpoint needs to continue it."""
         return dict(time=self.t, step=self.step_index, next_output=self.next_output, next_series=self.next_series,
-                    snap_index=self.snap_index, pvd=list(self.pvd_entries))
+                    snap_index=self.snap_index, pvd=list(self.pvd_entries), dt_first=self.guard.dt_first or 0.0)
 
     def _save_last_good(self):
         """The state before a step, for a checkpoint should the step diverge. Only the fields a step changes

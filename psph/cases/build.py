@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from psph.config import Case, Wall, wall_layers_for
+from psph.config import Case, Wall, box_wall_extent, wall_layers_for
 from psph.particles import ParticleSet
 from psph.physics.eos import density_from_pressure
 from psph.validation.references import LATTICE_PHASE, taylor_green_pressure, taylor_green_velocity
@@ -32,16 +32,10 @@ def wall_layers(case: Case, wall: Wall) -> int:
 
 
 def _box_extent(case: Case, wall: Wall):
-    """The lattice box of a tank shell: its inner box grown by the wall layers on every closed side."""
-    n, dp = wall_layers(case, wall), case.numerics.dp
-    lo, hi = np.array(wall.min, float), np.array(wall.max, float)
-    ext_lo, ext_hi = lo.copy(), hi.copy()
-    for a in range(case.dim):
-        if f"-{'xyz'[a]}" not in wall.open_sides:
-            ext_lo[a] -= n * dp
-        if f"+{'xyz'[a]}" not in wall.open_sides:
-            ext_hi[a] += n * dp
-    return lo, hi, ext_lo, ext_hi
+    """(inner lo, inner hi, lattice box lo, lattice box hi) of a tank shell, as arrays."""
+    ext_lo, ext_hi = box_wall_extent(case, wall)
+    return (np.array(wall.min, float), np.array(wall.max, float), np.array(ext_lo, float),
+            np.array(ext_hi, float))
 
 
 def count_particles(case: Case) -> int:

@@ -330,13 +330,13 @@ class Decomposition:
         """Every rank's x, in rank order, on every rank."""
         return [x] if self.size == 1 else self.comm.allgather(x)
 
-    def any(self, *flags: bool) -> tuple[bool, ...]:
-        """Each flag true on every rank when it is true on any, in one collective."""
+    def maxima(self, *values: int) -> tuple[int, ...]:
+        """The largest of each whole number over the ranks, on every rank, in one collective."""
         if self.size == 1:
-            return tuple(bool(f) for f in flags)
-        got = np.zeros(len(flags), np.int8)
-        self.comm.Allreduce(np.array(flags, np.int8), got, op=_mpi().MAX)
-        return tuple(bool(f) for f in got)
+            return tuple(int(v) for v in values)
+        got = np.zeros(len(values), np.int64)
+        self.comm.Allreduce(np.array(values, np.int64), got, op=_mpi().MAX)
+        return tuple(int(v) for v in got)
 
     def min(self, x):
         return x if self.size == 1 else self.comm.allreduce(x, op=_mpi().MIN)

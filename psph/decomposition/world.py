@@ -18,3 +18,10 @@ def ranks_on_node(comm) -> int:
 def agreed(comm, value_on_root):
     """Rank 0's value on every rank, so that no rank goes on alone into the run's collective steps."""
     return comm.bcast(value_on_root, root=0) if comm is not None and comm.Get_size() > 1 else value_on_root
+
+
+def first_of(comm, value):
+    """The first truthy value over the ranks, in rank order, on every rank (None if none is): what one rank
+    alone found (its node's memory, a signal) stops them all."""
+    values = comm.allgather(value) if comm is not None and comm.Get_size() > 1 else [value]
+    return next((v for v in values if v), None)

@@ -104,7 +104,7 @@ def read_checkpoint(path) -> tuple[dict, dict]:
             if not isinstance(state, h5py.Group) or any(not isinstance(state[k], h5py.Dataset) for k in state):
                 raise CheckpointError(f"{path}: its state group holds something other than datasets "
                                       "(corrupt checkpoint; use an earlier one)")
-            fields = {("gid" if k == "id" else k): state[k][()] for k in state}   # `gid`: files before 0.1.1
+            fields = {("gid" if k == "id" else k): state[k][()] for k in state}   # older checkpoints: `gid`
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
     except CheckpointError:
         raise
@@ -130,6 +130,11 @@ def _check_attrs(path, attrs: dict) -> None:
             raise CheckpointError(f"{path}: attribute '{name}' is {v!r}, not {what} (corrupt checkpoint; "
                                   "use an earlier one)")
         attrs[name] = kind(v)
+    dt_first = attrs.get("dt_first", 0.0)   # absent in older checkpoints: measured anew from the next step
+    if not isinstance(dt_first, (float, np.floating)) or not (math.isfinite(dt_first) and dt_first >= 0):
+        raise CheckpointError(f"{path}: attribute 'dt_first' is {dt_first!r}, not a time step >= 0 (corrupt "
+                              "checkpoint; use an earlier one)")
+    attrs["dt_first"] = float(dt_first)
     for name in ("case_toml", "case_name", "pvd"):
         if not isinstance(attrs.get(name), str):
             raise CheckpointError(f"{path}: attribute '{name}' is missing or not text (corrupt checkpoint; use an "

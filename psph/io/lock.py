@@ -4,6 +4,10 @@ The holder keeps an exclusive flock on `OUT/.psph.lock`, which the kernel releas
 however it ends: so a lock whose file still names a holder but is not held was left by a process that died
 (kill -9, a node crash) and is reclaimed, with a message. The file is emptied on a clean release, never
 deleted (deleting it would let two later runs lock two different files).
+
+The lock is as good as the file system's flock: on a local disk, and on NFS and Lustre mounted with flock
+support, it holds across processes and nodes; where the file system has no flock, a run warns and goes on
+unlocked. On NFSv3 a lock of a crashed node lasts until the server's lock recovery.
 """
 
 from __future__ import annotations
@@ -28,17 +32,21 @@ class OutputLock:
         self.path = Path(out) / LOCK_NAME
         self._fh = None
         self.reclaimed: dict | None = None   # the dead holder's record, when a stale lock was taken over
+        self.unsupported = ""   # why the file system could not lock, if it could not
 
     def acquire(self) -> "OutputLock":
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fh = open(self.path, "a+")
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+        except BlockingIOError:
             holder = _read(fh)
             fh.close()
-            raise OutputBusy(f"output directory {self.path.parent} is in use by a running psph ({_describe(holder)}); "
-                             f"wait for it to end, or use another --out") from None
+            raise OutputBusy(busy_message(self.path.parent, _describe(holder))) from None
+        except OSError as exc:   # a file system without flock (Lustre without -o flock, NFS with nolock)
+            fh.close()
+            self.unsupported = f"cannot lock {self.path.parent} ({exc.strerror}): a second run into it would not be stopped"
+            return self
         self.reclaimed = _read(fh)
         fh.seek(0)
         fh.truncate()
@@ -90,7 +98,13 @@ def holder_of(out: Path) -> str:
     with fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        except OSError:
+        except BlockingIOError:
             return _describe(_read(fh))
+        except OSError:   # no flock here: nobody can be said to hold it
+            return ""
         fcntl.flock(fh, fcntl.LOCK_UN)
     return ""
+
+
+def busy_message(out, holder: str) -> str:
+    return f"output directory {out} is in use by a running psph ({holder}); wait for it to end, or use another --out"

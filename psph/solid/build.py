@@ -129,7 +129,7 @@ def strip_outline(solid):
 
 def estimated_dofs(case) -> int:
     """About how many degrees of freedom the case's structure will have, from its settings alone (for the
-    memory check before a build); a mesh file counts as the mesh it holds, which validation has read."""
+    memory check before a build); a mesh file counts its nodes."""
     if case.solid is not None:
         s = case.solid
         if s.model == "beam":
@@ -139,8 +139,10 @@ def estimated_dofs(case) -> int:
         n = case.membrane.elements
         return 3 * (math.pi * n * n if case.membrane.shape == "disk" else 1.2 * n * n)
     w = case.wing
-    if not w.preset:
-        return 3 * 10 ** 5   # a mesh file: bounded by what meshio could read
+    if w.mesh:
+        from psph.solid.wing import read_wing_mesh
+
+        return 3 * len(read_wing_mesh(w.mesh).X)
     from psph.solid.wing import WING_PRESETS
 
     return int(3 * 1.2 * WING_PRESETS[w.preset].area() / w.element_size ** 2)

@@ -47,7 +47,7 @@ def bending_stiffness(youngs_modulus: float, poisson_ratio: float, thickness: fl
 
 
 def _element_dofs(conn, dofs_per_node):
-    return (dofs_per_node * conn[:, :, None] + np.arange(3)).reshape(len(conn), -1)
+    return (dofs_per_node * conn[:, :, None] + np.arange(3)).reshape(len(conn), 3 * conn.shape[1])
 
 
 def _triangle_areas(X, tri):

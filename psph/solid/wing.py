@@ -166,8 +166,38 @@ def read_wing_mesh(path) -> WingMesh:
     X = np.zeros((len(mesh.points), 3))
     X[:, : mesh.points.shape[1]] = mesh.points
     tris = np.concatenate(tris).astype(np.int64)
-    rods = _name_rods(X, _chains(np.concatenate(lines).astype(np.int64))) if lines else {}
+    segments = np.concatenate(lines).astype(np.int64) if lines else np.zeros((0, 2), np.int64)
+    _check_mesh(path, X, tris, segments)
+    rods = _name_rods(X, _chains(segments)) if lines else {}
     return WingMesh(X, tris, rods, np.full(len(tris), -1, dtype=np.int64))
+
+
+def _check_mesh(path, X, tris, segments) -> None:
+    """What the FE wing cannot be built from: coordinates that are not numbers, cells naming nodes that are
+    not there, triangles of no area, nodes given twice or belonging to no cell (each would be a free,
+    massless node)."""
+    if not np.isfinite(X).all():
+        raise ValueError(f"wing mesh {path} has node coordinates that are NaN or infinite")
+    for name, cells in (("triangle", tris), ("line", segments)):
+        if len(cells) and (cells.min() < 0 or cells.max() >= len(X)):
+            bad = int(cells.max() if cells.max() >= len(X) else cells.min())
+            raise ValueError(f"wing mesh {path} has a {name} naming node {bad}, but the nodes are 0 to {len(X) - 1}")
+    a, b, c = X[tris[:, 0]], X[tris[:, 1]], X[tris[:, 2]]
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    size = max(float(np.ptp(X, axis=0).max()), 1e-300)
+    flat = np.flatnonzero(area <= 1e-12 * size * size)
+    if len(flat):
+        raise ValueError(f"wing mesh {path} has a triangle of no area (number {int(flat[0])}: its corners are on a line)")
+    _, first, counts = np.unique(X, axis=0, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        raise ValueError(f"wing mesh {path} has a node given twice at the same place (number "
+                         f"{int(first[np.flatnonzero(counts > 1)[0]])}; merge duplicate nodes when exporting)")
+    used = np.zeros(len(X), bool)
+    used[tris.ravel()] = True
+    used[segments.ravel()] = True
+    if not used.all():
+        raise ValueError(f"wing mesh {path} has a node that belongs to no triangle or line (number "
+                         f"{int(np.flatnonzero(~used)[0])}; remove unused nodes when exporting)")
 
 
 def _name_rods(X, rods) -> dict:

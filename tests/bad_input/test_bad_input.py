@@ -67,20 +67,40 @@ normal = [1.0, 0.0]
 """
 
 
+TANK_AGAIN = """
+[[walls]]
+type = "box"
+min = [0.0, 0.0]
+max = [1.0, 1.5]
+open_sides = ["+y"]
+"""
+
+THIN_WALL_BLOCK = """
+[[walls]]
+type = "block"
+min = [2.0, 0.0]
+max = [2.01, 0.5]
+normal = [-1.0, 0.0]
+"""
+
+
+def _wing_mesh_args(tmp_path, triangles, duplicate=False) -> list:
+    """wing-flap-dry on a mesh file of four nodes (a root rod along y = 0) and the given triangles."""
+    import meshio
+
+    X = np.array([[0.0, 0.0, 0.0], [0.0, 0.1, 0.0], [-0.09, 0.05, 0.0], [-0.09, 0.0, 0.0]])
+    if duplicate:
+        X = np.vstack([X, X[:1]])
+    path = tmp_path / "wing.vtu"
+    meshio.write(path, meshio.Mesh(X, [("triangle", np.array(triangles)), ("line", np.array([[0, 3]]))]))
+    return ["wing-flap-dry", "--set", "wing.preset=", "--set", f"wing.mesh={path}"]
+
+
 def case_plus(tmp_path, name, extra: str) -> Path:
     """A built-in case file with tables added at its end."""
     path = tmp_path / f"extended-{name}.toml"
     path.write_text(builtin_cases()[name].read_text() + extra)
     return path
-
-
-@pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory) -> Path:
-    """A real checkpoint: hydrostatic-2d after 2 steps."""
-    out = tmp_path_factory.mktemp("ckpt") / "out"
-    r = psph("hydrostatic-2d", "--steps", 2, "--out", out, "--quiet")
-    assert r.returncode == 0, r.stderr
-    return out / "checkpoint.h5"
 
 
 def _file(tmp_path, name, data: bytes) -> Path:
@@ -184,6 +204,43 @@ CASES = {
                                            ["walls[0]", "periodic x axis", "open_sides"]),
     "free-surface-below-the-fluid": (lambda t, c: ["hydrostatic-2d", "--set", "fluid.free_surface_height=0.1"],
                                      ["fluid.free_surface_height", "below the top of the fluid"]),
+    # found by a sweep of 601 tries
+    "fluid-case-with-a-structure-reference": (lambda t, c: ["dam-break-2d", "--set", "case.validation=turek_hron_csm1"],
+                                              ["case.validation", "structure-only case"]),
+    "reference-the-case-does-not-fit": (lambda t, c: ["dam-break-2d", "--set", "case.validation=taylor_green"],
+                                        ["case.validation", "Taylor-Green reference"]),
+    "structure-with-another-reference": (lambda t, c: ["cantilever-elastica", "--set",
+                                                       "case.validation=turek_hron_csm1"],
+                                         ["case.validation", "turek_hron_beam"]),
+    "slab-axis-beyond-dim": (lambda t, c: ["dam-break-2d", "--set", "domain.slab_axis=2"],
+                             ["domain.slab_axis", "not an axis of a 2D case"]),
+    "support-below-a-spacing": (lambda t, c: ["dam-break-2d", "--set", "numerics.coefh=0.3"],
+                                ["numerics.coefh", "almost no neighbours"]),
+    "number-beyond-meaning": (lambda t, c: ["dam-break-2d", "--set", "numerics.sound_speed=1e300"],
+                              ["numerics.sound_speed", "beyond any meaningful value"]),
+    "integer-beyond-a-float": (lambda t, c: ["dam-break-2d", "--set", "numerics.dp=" + "9" * 400],
+                               ["numerics.dp", "too large for a float"]),
+    "fraction-above-one": (lambda t, c: ["dam-break-2d", "--set", "numerics.dt_floor=2"],
+                           ["numerics.dt_floor", "at most 0.5"]),
+    "spacing-not-dividing-the-period": (lambda t, c: ["taylor-green-2d", "--dp", "0.03"],
+                                        ["numerics.dp", "does not divide the periodic length along x", "0.0303"]),
+    "box-wall-with-every-side-open": (lambda t, c: [case_with(t, "dam-break-2d", 'open_sides = ["+y"]',
+                                                              'open_sides = ["-x", "+x", "-y", "+y"]')],
+                                      ["walls[0]", "makes no particles"]),
+    "wall-given-twice": (lambda t, c: [case_plus(t, "hydrostatic-2d", TANK_AGAIN)],
+                         ["walls[1]", "overlaps the particles of walls[0]"]),
+    "wall-block-thinner-than-a-spacing": (lambda t, c: [case_plus(t, "dam-break-2d", THIN_WALL_BLOCK)],
+                                          ["walls[1]", "thinner than one particle spacing"]),
+    "free-surface-without-gravity": (lambda t, c: ["hydrostatic-2d", "--set", "fluid.gravity=[0.0, 0.0]",
+                                                   "--set", "fluid.free_surface_height=1.0"],
+                                     ["fluid.hydrostatic_start", "needs gravity"]),
+    "toml-nested-too-deep": (lambda t, c: [_file(t, "deep.toml", b"[numerics]\nalpha = " + b"[" * 5000
+                                                  + b"]" * 5000 + b"\n")], ["deep.toml", "nests"]),
+    "wing-mesh-naming-a-missing-node": (lambda t, c: _wing_mesh_args(t, [[0, 1, 99]]), ["wing.mesh", "node 99"]),
+    "wing-mesh-flat-triangle": (lambda t, c: _wing_mesh_args(t, [[0, 1, 1]]), ["wing.mesh", "of no area"]),
+    "wing-mesh-node-twice": (lambda t, c: _wing_mesh_args(t, [[0, 1, 2], [0, 2, 3]], duplicate=True),
+                             ["wing.mesh", "given twice"]),
+    "wing-mesh-unused-node": (lambda t, c: _wing_mesh_args(t, [[0, 1, 3]]), ["wing.mesh", "belongs to no triangle"]),
     # the command line
     "negative-threads": (lambda t, c: ["hydrostatic-2d", "--threads", "-3"], ["--threads", "at least 1", "-3"]),
     "zero-threads": (lambda t, c: ["hydrostatic-2d", "--threads", "0"], ["--threads", "at least 1"]),
@@ -239,6 +296,61 @@ def test_non_empty_out_without_overwrite(tmp_path):
     before = earlier_output(out)
     assert_bad_input(psph("hydrostatic-2d", "--steps", 2, "--out", out, "--quiet"), str(out), "--overwrite")
     assert contents(out) == before
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (["--steps", "0"], ["--steps", "at least 1"]),
+    (["--set", "numerics.dt_fixed=1e-300"], ["numerics.dt_fixed", "steps to reach t_end"]),
+    (["--steps", "9" * 23], ["run.steps", "beyond any count"]),
+], ids=["zero-steps", "fixed-step-too-small", "count-beyond-reach"])
+def test_bad_run_length(tmp_path, args, fragments):
+    """Inputs that the table's --steps 3 would hide."""
+    assert_bad_input(psph("dam-break-2d", "--quiet", "--out", tmp_path / "out", *args), *fragments)
+
+
+def test_environment_that_would_break_numba(tmp_path):
+    r = subprocess.run(psph_command("dam-break-2d", "--steps", 2, "--out", tmp_path / "out"), capture_output=True,
+                       text=True, timeout=TIMEOUT, env=dict(os.environ, NUMBA_NUM_THREADS="abc"))
+    assert_bad_input(r, "NUMBA_NUM_THREADS='abc'", "--threads")
+
+
+def test_a_stray_rank_variable_does_not_silence_the_error(tmp_path):
+    r = subprocess.run(psph_command("dam-break-2d", "--set", "numerics.dpp=1", "--out", tmp_path / "out"),
+                       capture_output=True, text=True, timeout=TIMEOUT, env=dict(os.environ, PMI_RANK="1"))
+    assert_bad_input(r, "numerics.dpp")
+
+
+def test_overwrite_removes_only_psphs_files(tmp_path):
+    """--overwrite into a folder of the user's own files keeps them (even in a snapshots/ folder)."""
+    out = tmp_path / "out"
+    (out / "snapshots").mkdir(parents=True)
+    (out / "snapshots" / "my-photo.png").write_bytes(b"png")
+    (out / "notes.txt").write_text("mine")
+    (out / "snapshots" / "snap_00007.h5").write_bytes(b"an earlier run's")
+    r = psph("hydrostatic-2d", "--steps", 2, "--quiet", "--out", out, "--overwrite")
+    assert r.returncode == 0, r.stderr
+    assert (out / "snapshots" / "my-photo.png").read_bytes() == b"png" and (out / "notes.txt").read_text() == "mine"
+    assert not (out / "snapshots" / "snap_00007.h5").exists()
+
+
+def test_restart_into_another_cases_run_is_refused(tmp_path, checkpoint):
+    out = tmp_path / "out"
+    r = psph("dam-break-2d", "--steps", 2, "--quiet", "--out", out)
+    assert r.returncode == 0, r.stderr
+    before = contents(out)
+    assert_bad_input(psph("hydrostatic-2d", "--restart", checkpoint, "--steps", 4, "--quiet", "--out", out),
+                     "holds a run of 'dam-break-2d', not of 'hydrostatic-2d'")
+    assert contents(out) == before
+
+
+def test_restart_past_its_target_is_refused(tmp_path, checkpoint):
+    assert_bad_input(psph("hydrostatic-2d", "--restart", checkpoint, "--steps", 2, "--quiet", "--out",
+                          tmp_path / "out"), "run.steps", "at or past the 2 steps")
+
+
+def test_restart_with_another_density_is_refused(tmp_path, checkpoint):
+    assert_bad_input(psph("hydrostatic-2d", "--restart", checkpoint, "--steps", 4, "--quiet", "--out",
+                          tmp_path / "out", "--set", "fluid.rho0=998.0"), "mass differ from those the case builds")
 
 
 def test_no_case_named():

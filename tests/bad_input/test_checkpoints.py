@@ -3,22 +3,12 @@ attribute and what is wrong with it, and the earlier output in --out kept. A sou
 also one written before checkpoints named their ids `id` (they wrote `gid`)."""
 
 import shutil
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
 from test_bad_input import assert_bad_input, contents, earlier_output, psph
-
-
-@pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory) -> Path:
-    """A real checkpoint: hydrostatic-2d after 2 steps."""
-    out = tmp_path_factory.mktemp("ckpt") / "out"
-    r = psph("hydrostatic-2d", "--steps", 2, "--out", out, "--quiet")
-    assert r.returncode == 0, r.stderr
-    return out / "checkpoint.h5"
 
 
 def _replace(f, name, value):

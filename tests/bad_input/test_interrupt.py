@@ -7,7 +7,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -99,6 +98,51 @@ def test_signal_stops_cleanly_and_the_run_continues_to_the_same_bits(tmp_path, r
     assert_same_run(out, reference)
 
 
+def _rank_pids(out: Path) -> dict[int, int]:
+    """{rank: pid} of the psph processes writing to `out` (found by their command lines and MPI environment)."""
+    pids = {}
+    for proc in Path("/proc").iterdir():
+        try:
+            cmd = (proc / "cmdline").read_bytes().split(b"\0")
+            if b"psph" in cmd and str(out).encode() in cmd:
+                env = dict(e.split(b"=", 1) for e in (proc / "environ").read_bytes().split(b"\0") if b"=" in e)
+                if b"PMI_RANK" in env:
+                    pids[int(env[b"PMI_RANK"])] = int(proc.name)
+        except (OSError, ValueError):
+            continue
+    return pids
+
+
+@pytest.mark.mpi
+def test_signal_to_one_rank_stops_them_all(tmp_path, reference):
+    """A signal that reaches rank 1 alone (a scheduler signalling one process) stops every rank at the same step,
+    and rank 0 names it."""
+    out = tmp_path / "out"
+    proc = start(out, 2)
+    wait_for_step(proc, 30)
+    pids = _rank_pids(out)
+    assert sorted(pids) == [0, 1], pids
+    os.kill(pids[1], signal.SIGTERM)
+    code, err = finish(proc)
+    assert code == 143, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and "SIGTERM" in summary["message"]
+    r = restart(out, 1)
+    assert r.returncode == 0, r.stderr
+    assert_same_run(out, reference)
+
+
+@pytest.mark.mpi
+def test_periodic_checkpoints_on_two_ranks(tmp_path, reference):
+    """Checkpoints every few steps on 2 ranks (rank 0's clock decides for all): no rank waits alone, and the
+    run ends with the same bits."""
+    out = tmp_path / "out"
+    r = subprocess.run(psph_command(*CASE, "--out", out, "--quiet", "--set", "run.checkpoint_interval=0.05",
+                                    ranks=2), capture_output=True, text=True, timeout=TIMEOUT)
+    assert r.returncode == 0, r.stderr
+    assert_same_run(out, reference)
+
+
 def test_kill_between_checkpoints_keeps_the_last_one(tmp_path, reference):
     """kill -9 cannot be caught: what is left is the last periodic checkpoint (written atomically, so a kill in
     the middle of a write leaves the one before), and a lock that no process holds, which the next run reclaims."""
@@ -170,7 +214,6 @@ def test_partial_write_of_a_killed_run_is_removed(tmp_path):
 
 
 def test_resume_line_names_the_same_case_and_overrides():
-    sys.path.insert(0, str(Path(__file__).parent))
     from psph.cli import _resume_command
 
     line = _resume_command(["dam-break-2d", "--dp", "0.01", "--set", "numerics.cfl=0.1", "--overwrite",
