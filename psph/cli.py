@@ -400,6 +400,10 @@ def _run_case(args, argv, stop) -> int:
         problem = agreed(comm, problem)
         if problem:
             return _error(problem)
+        from psph.solid.config import inert_settings as structure_inert_settings
+
+        for note in structure_inert_settings(case):
+            _warn(note)
         return _run_structure(case, toml_text, out, args, comm, log, stop)
     from psph.config import inert_settings
     from psph.decomposition.slabs import DecompositionError

@@ -104,3 +104,15 @@ def test_a_write_that_fails_is_one_line(tmp_path):
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("psph: error: ") and "snapshots" in lines[0], r.stderr
+
+
+@pytest.mark.parametrize("case, overrides, fragment", [
+    ("membrane-square", ["membrane.density=2000.0"], "membrane.density has no effect in a static analysis"),
+    ("turek-hron-csm1", ["solid.width=2.0"], "solid.width has no effect with continuum elements"),
+    ("cantilever-elastica", ["solid.elements_across=8"], "solid.elements_across has no effect with beam elements"),
+    ("quasi-flexible-static", ["wing.rod_diameter=0.002"], "wing.rod_diameter has no effect on the quasi-flexible"),
+], ids=["static-density", "continuum-width", "beam-across", "panels-rods"])
+def test_structure_keys_with_no_effect_are_warned_of(tmp_path, case, overrides, fragment):
+    r = psph(case, "--quiet", "--out", tmp_path / "out", *[a for o in overrides for a in ("--set", o)])
+    assert r.returncode == 0, r.stderr
+    assert f"psph: warning: {fragment}" in r.stderr, r.stderr
