@@ -75,12 +75,17 @@ def _launcher_rank() -> int:
     it started more than one process (a stray rank variable in a lone process must not silence it)."""
     if _launcher_size() <= 1:
         return 0
-    for var in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"):
+    return _env_int(("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK"), 0)
+
+
+def _env_int(names, default: int) -> int:
+    """The first of these environment variables that holds a whole number, else the default."""
+    for var in names:
         try:
             return int(os.environ[var])
         except (KeyError, ValueError):
             continue
-    return 0
+    return default
 
 
 def _list_cases() -> int:
@@ -141,12 +146,7 @@ def _environment_problem() -> str | None:
 
 def _launcher_size() -> int:
     """How many processes an MPI launcher says it started (MPICH/Hydra: PMI_SIZE; Open MPI: OMPI_COMM_WORLD_SIZE)."""
-    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE"):
-        try:
-            return int(os.environ[var])
-        except (KeyError, ValueError):
-            continue
-    return 1
+    return _env_int(("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE"), 1)
 
 
 def _mpi():
