@@ -29,7 +29,8 @@ STUDIES = {
     "hydrostatic-2d": ([0.05, 0.0333, 0.025], [0.05, 0.04], ["pressure_max_rel_error"]),
     "dam-break-2d": ([0.05, 0.025, 0.0125], [0.05, 0.025], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
     "hydrostatic-3d": ([0.06, 0.05, 0.04], [0.06], ["pressure_max_rel_error"]),
-    "dam-break-3d": ([0.07, 0.06, 0.05], [0.07], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
+    # dividing the 0.4 m periodic span (0.07 and 0.06, used before, left a gap at the seam)
+    "dam-break-3d": ([0.08, 0.4 / 6, 0.05], [0.08], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
 }
 QUICK_T_END = {"poiseuille-2d": 0.3, "taylor-green-2d": 0.5, "dam-break-2d": 0.4}
 PHASES = ["neighbours", "interaction", "halo_exchange", "migration", "rebalancing", "integration_and_output"]
