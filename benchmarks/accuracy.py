@@ -42,7 +42,8 @@ class CannotSplit(Exception):
 
 def run_case(case, dp, ranks, out, t_end=None, steps=None, timeout=3600, extra=()):
     args = [case, "--dp", repr(dp), "--out", out, "--overwrite", "--quiet",
-            "--threads", "1", "--set", "run.vtu=false"]  # one thread per rank: ranks, not threads, are compared
+            "--threads", "1", "--set", "run.vtu=false",  # one thread per rank: ranks, not threads, are compared
+            "--set", "run.checkpoint_interval=0"]        # no periodic checkpoint inside the timed run
     if t_end:
         args += ["--t-end", repr(t_end)]
     if steps:
