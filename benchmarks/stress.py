@@ -23,6 +23,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from psph.io.layout import LAST_GOOD
+
 IMPULSIVE = """
 [case]
 name = "impulsive-start"
@@ -141,7 +143,7 @@ def run_scenario(name, case, overrides, out: Path, timeout):
         rows = list(csv.DictReader(fh))
     if proc.returncode == 3:
         diagnosed = s["status"] == "diverged" and "step" in s["message"]
-        kept = (out / "run" / "snapshots" / "last_good.h5").exists()
+        kept = (out / "run" / LAST_GOOD).exists()
         return {"outcome": "stopped" if diagnosed and kept else "crash", "message": s["message"], "steps": s["steps"],
                 "metrics": s["metrics"], "rows": rows}
     return {"outcome": "stable", "message": "", "steps": s["steps"], "metrics": s["metrics"], "rows": rows}
