@@ -511,6 +511,8 @@ def _run_structure(case, toml_text, out, args, comm, log, stop) -> int:
             status = summary["status"]
             if status != "completed":
                 _notice(f"{status}: {summary['message']}")
+            elif summary["message"]:
+                _warn(summary["message"])
     status = agreed(comm, status)
     if status == "interrupted":
         return stop.exit_status

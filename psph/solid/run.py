@@ -80,7 +80,13 @@ class SolidRun:
             self.say(f"interrupted: {message}; the output so far is kept (a structure-only case does not restart)")
         wall = time.perf_counter() - wall0
         self.series.close()
-        metrics = self._metrics() if status == "completed" else {}
+        metrics = {}
+        if status == "completed":
+            try:
+                metrics = self._metrics()
+            except RuntimeError as exc:   # a reference with no solution for this load (e.g. the elastica)
+                message = f"the reference could not be computed: {exc}"
+                self.say(f"warning: {message}; summary.json holds no metrics")
         summary = self._summary(status, message, wall, steps, metrics)
         write_summary(self.out, summary)
         if status == "completed":
