@@ -116,3 +116,13 @@ def test_structure_keys_with_no_effect_are_warned_of(tmp_path, case, overrides, 
     r = psph(case, "--quiet", "--out", tmp_path / "out", *[a for o in overrides for a in ("--set", o)])
     assert r.returncode == 0, r.stderr
     assert f"psph: warning: {fragment}" in r.stderr, r.stderr
+
+
+def test_reference_without_a_solution_is_a_warning(tmp_path):
+    """The elastica has no solution under a load this large: the run completes, without metrics, and says why."""
+    out = tmp_path / "out"
+    r = psph("cantilever-elastica", "--quiet", "--out", out, "--set", "solid.tip_load=[0.0, -1e30]")
+    assert r.returncode == 0, r.stderr
+    assert "psph: warning: the reference could not be computed" in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["metrics"] == {}
