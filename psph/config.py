@@ -63,7 +63,7 @@ class Block:
 
 @dataclass(frozen=True, kw_only=True)
 class Fluid:
-    rho0: float = _spec(positive=True, doc="reference density, kg/m^3")
+    rho0: float = _spec(positive=True, minimum=1e-6, maximum=1e6, doc="reference density, kg/m^3")
     nu: float = _spec(0.0, minimum=0.0, doc="kinematic viscosity, m^2/s")
     gravity: tuple = _spec([], doc="body force per unit mass, m/s^2 (empty = none)")
     hydrostatic_start: bool = _spec(False, doc="start from hydrostatic pressure")
@@ -208,7 +208,8 @@ def _check_value(path, value, hint, meta):
         if isinstance(value, bool) or not isinstance(value, int):
             raise CaseError(path, f"expected a whole number, got {value!r}")
         if abs(value) > MAX_COUNT:
-            raise CaseError(path, f"{value:.3g} is beyond any count a run can reach (at most {MAX_COUNT:.0e})")
+            raise CaseError(path, f"a number of {len(str(abs(value)))} digits is beyond any count a run can reach "
+                                  f"(at most {MAX_COUNT:.0e})")
     elif origin is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise CaseError(path, f"expected a number, got {value!r}",
@@ -672,6 +673,11 @@ def inert_settings(case: Case) -> list[str]:
     if not num.sps:
         for key in ("sps_cs", "sps_ci"):
             unused("numerics", Numerics, key, getattr(num, key), "without numerics.sps", "set numerics.sps = true")
+    if fl.initial_flow == "taylor_green":
+        for i, b in enumerate(fl.blocks):
+            if b.velocity:
+                notes.append(f"fluid.blocks[{i}].velocity has no effect with fluid.initial_flow = 'taylor_green' "
+                             f"(the vortex sets the velocity)")
     if num.shifting == "none":
         for key in ("shifting_coef", "shifting_surface"):
             unused("numerics", Numerics, key, getattr(num, key), "with numerics.shifting = 'none'",

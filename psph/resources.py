@@ -48,7 +48,11 @@ def estimate(case) -> dict:
     cells = 1.0
     for lo, hi in zip(case.domain.min, case.domain.max):   # as neighbours.Grid.covering pads the domain
         cells *= math.ceil((hi - lo + 2 * (support + cell)) / cell)
-    return {"particles": float(count_particles(case)), "cells": cells}
+    try:
+        particles = float(count_particles(case))
+    except OverflowError:   # more particles than a float can count
+        particles = math.inf
+    return {"particles": particles, "cells": cells}
 
 
 def check_fits(case, ranks_on_node: int = 1, ranks: int = 1) -> dict:

@@ -7,6 +7,7 @@ import csv
 import dataclasses
 import json
 import math
+import re
 import resource
 import sys
 import time
@@ -112,6 +113,9 @@ class Simulation:
         unused = hdf5.check_against(path, fields, expected.fields, constant=STEADY_FIELDS)
         if unused:
             self.notes.append(f"checkpoint {path}: dataset(s) {', '.join(unused)} not used by this case, ignored")
+        if _version(attrs.get("psph_version", "")) > _version(__version__):
+            self.notes.append(f"checkpoint {path} was written by psph {attrs['psph_version']}, newer than this "
+                              f"{__version__}: a restart may not continue it bit for bit")
         if attrs["case_name"] != self.case.case.name:
             self.notes.append(f"checkpoint {path} was written by case {attrs['case_name']!r}; continuing it as "
                               f"{self.case.case.name!r}, whose particles it matches")
@@ -437,6 +441,11 @@ def make_decomposition(case: Case, comm) -> Decomposition:
     grid = neighbour_grid(case)
     return Decomposition(comm, case.domain.min, case.domain.max, case.periodic, reach,
                          axis=case.domain.slab_axis, cell=grid.cell, origin=grid.origin)
+
+
+def _version(text) -> tuple:
+    """A version string as a tuple of its numbers, for comparing ('0.10.0' after '0.9.1')."""
+    return tuple(int(x) for x in re.findall(r"\d+", str(text)))
 
 
 def _threads() -> int:

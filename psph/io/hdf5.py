@@ -203,6 +203,11 @@ def _check_fields(path, fields: dict, dim: int) -> None:
                               f"of {list(KINDS)} (fluid, wall) (corrupt checkpoint)")
     if not (fields["rho"] > 0).all() or not (fields["mass"] > 0).all():
         raise CheckpointError(f"{path}: a density or mass is not positive (corrupt checkpoint)")
+    _, first, counts = np.unique(fields["pos"], axis=0, return_index=True, return_counts=True)
+    if (counts > 1).any():
+        i = int(first[np.flatnonzero(counts > 1)[0]])
+        raise CheckpointError(f"{path}: particle {int(fields['gid'][i])} shares its position with another "
+                              f"(corrupt checkpoint; use an earlier one)")
 
 
 def check_against(path, fields: dict, expected: dict, constant=()) -> list[str]:

@@ -116,3 +116,12 @@ def test_checkpoint_of_earlier_versions_still_restarts(tmp_path, checkpoint):
     assert r.returncode == 0, r.stderr
     with h5py.File(out / "checkpoint.h5") as f:
         assert f.attrs["step"] == 4 and "id" in f["state"] and "gid" not in f["state"]
+
+
+def test_particles_on_one_place_are_refused(tmp_path, checkpoint):
+    bad = tmp_path / "stacked.h5"
+    shutil.copy(checkpoint, bad)
+    with h5py.File(bad, "r+") as f:
+        _replace(f["state"], "pos", np.zeros_like(f["state"]["pos"][()]))
+    assert_bad_input(psph("hydrostatic-2d", "--restart", bad, "--out", tmp_path / "out", "--steps", 4, "--quiet"),
+                     "shares its position with another")
