@@ -119,13 +119,14 @@ class Simulation:
         if attrs["case_name"] != self.case.case.name:
             self.notes.append(f"checkpoint {path} was written by case {attrs['case_name']!r}; continuing it as "
                               f"{self.case.case.name!r}, whose particles it matches")
-        run = self.case.run
+        run = self.case.run   # a target already reached: nothing to run, and the user hears why
         if run.steps and attrs["step"] >= run.steps:
-            raise CaseError("run.steps", f"the checkpoint is at step {attrs['step']}, at or past the {run.steps} "
-                                         f"steps asked for", f"ask for more steps (--steps above {attrs['step']})")
+            self.notes.append(f"the checkpoint is at step {attrs['step']}, at or past the {run.steps} steps asked "
+                              f"for (--steps counts from the start of the run): nothing to run; ask for more "
+                              f"with --steps above {attrs['step']}")
         if not run.steps and attrs["time"] >= run.t_end * (1 - 1e-12):
-            raise CaseError("run.t_end", f"the checkpoint is at t = {attrs['time']:.6g} s, at or past t_end = "
-                                         f"{run.t_end:g} s", "ask for a later --t-end")
+            self.notes.append(f"the checkpoint is at t = {attrs['time']:.6g} s, at or past t_end = {run.t_end:g} s: "
+                              f"nothing to run; ask for a later --t-end")
         self.t = attrs["time"]
         self.step_index = attrs["step"]
         self.next_output = attrs["next_output"]

@@ -347,9 +347,14 @@ def test_restart_into_another_cases_run_is_refused(tmp_path, checkpoint):
     assert contents(out) == before
 
 
-def test_restart_past_its_target_is_refused(tmp_path, checkpoint):
-    assert_bad_input(psph("hydrostatic-2d", "--restart", checkpoint, "--steps", 2, "--quiet", "--out",
-                          tmp_path / "out"), "run.steps", "at or past the 2 steps")
+def test_restart_past_its_target_runs_nothing_and_says_so(tmp_path, checkpoint):
+    """--steps counts from the start of the run: a checkpoint at step 2 asked for 2 steps has none to run."""
+    out = tmp_path / "out"
+    r = psph("hydrostatic-2d", "--restart", checkpoint, "--steps", 2, "--quiet", "--out", out)
+    assert r.returncode == 0, r.stderr
+    assert "psph: warning: the checkpoint is at step 2, at or past the 2 steps asked for" in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] == 0 and summary["total_steps"] == 2
 
 
 def test_restart_with_another_density_is_refused(tmp_path, checkpoint):
