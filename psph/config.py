@@ -648,8 +648,21 @@ def _validate_stability(case: Case) -> None:
         raise CaseError("fluid.hydrostatic_start", "needs gravity", "set fluid.gravity or drop hydrostatic_start")
 
 
-def _default(cls, name):
-    return next(f.default for f in dataclasses.fields(cls) if f.name == name)
+def changed_keys(obj, keys) -> list:
+    """The keys of a case section (a dataclass) set away from their defaults; required keys never count."""
+    fields = {f.name: f for f in dataclasses.fields(obj)}
+    changed = []
+    for k in keys:
+        f = fields[k]
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            continue   # a key every case sets
+        if getattr(obj, k) != default:
+            changed.append(k)
+    return changed
 
 
 def inert_settings(case: Case) -> list[str]:
@@ -658,21 +671,21 @@ def inert_settings(case: Case) -> list[str]:
     num, fl = case.numerics, case.fluid
     notes = []
 
-    def unused(section, cls, key, value, why, fix):
-        if value != _default(cls, key):
-            notes.append(f"{section}.{key} = {value!r} has no effect {why} ({fix})")
+    def unused(section, obj, key, why, fix):
+        if changed_keys(obj, (key,)):
+            notes.append(f"{section}.{key} = {getattr(obj, key)!r} has no effect {why} ({fix})")
 
     uses_nu = num.viscosity == "laminar" or fl.initial_flow == "taylor_green" or case.case.validation in (
         "poiseuille", "taylor_green")
     if not uses_nu:
-        unused("fluid", Fluid, "nu", fl.nu, f"with numerics.viscosity = {num.viscosity!r}",
+        unused("fluid", fl, "nu", f"with numerics.viscosity = {num.viscosity!r}",
                "set numerics.viscosity = 'laminar' to use it")
     if num.viscosity != "artificial":
-        unused("numerics", Numerics, "alpha", num.alpha, f"with numerics.viscosity = {num.viscosity!r}",
+        unused("numerics", num, "alpha", f"with numerics.viscosity = {num.viscosity!r}",
                "it is the artificial viscosity's coefficient")
     if not num.sps:
         for key in ("sps_cs", "sps_ci"):
-            unused("numerics", Numerics, key, getattr(num, key), "without numerics.sps", "set numerics.sps = true")
+            unused("numerics", num, key, "without numerics.sps", "set numerics.sps = true")
     if fl.initial_flow == "taylor_green":
         for i, b in enumerate(fl.blocks):
             if b.velocity:
@@ -680,18 +693,18 @@ def inert_settings(case: Case) -> list[str]:
                              f"(the vortex sets the velocity)")
     if num.shifting == "none":
         for key in ("shifting_coef", "shifting_surface"):
-            unused("numerics", Numerics, key, getattr(num, key), "with numerics.shifting = 'none'",
+            unused("numerics", num, key, "with numerics.shifting = 'none'",
                    "choose 'fickian' or 'delta_plus'")
     if num.density_diffusion == "none":
-        unused("numerics", Numerics, "delta", num.delta, "with numerics.density_diffusion = 'none'",
+        unused("numerics", num, "delta", "with numerics.density_diffusion = 'none'",
                "choose 'molteni' or 'fourtakas'")
     if num.integrator != "verlet":
-        unused("numerics", Numerics, "verlet_euler_every", num.verlet_euler_every,
+        unused("numerics", num, "verlet_euler_every",
                f"with numerics.integrator = {num.integrator!r}", "it applies to 'verlet'")
     if num.boundary != "mdbc" or not case.walls:
-        unused("numerics", Numerics, "no_slip", num.no_slip, "without mDBC walls", "set numerics.boundary = 'mdbc'")
+        unused("numerics", num, "no_slip", "without mDBC walls", "set numerics.boundary = 'mdbc'")
     if not num.no_slip:
-        unused("numerics", Numerics, "no_slip_rule", num.no_slip_rule, "without numerics.no_slip",
+        unused("numerics", num, "no_slip_rule", "without numerics.no_slip",
                "set numerics.no_slip = true")
     if not math.isnan(fl.free_surface_height) and not fl.hydrostatic_start:
         notes.append(f"fluid.free_surface_height = {fl.free_surface_height!r} has no effect without "
@@ -705,7 +718,7 @@ def inert_settings(case: Case) -> list[str]:
             notes.append(f"walls[{i}].frequency = {w.frequency!r} has no effect without an amplitude "
                          f"(set walls[{i}].amplitude)")
         if w.type == "block":
-            unused(f"walls[{i}]", Wall, "layers", w.layers, "on a block wall", "a block's size sets its layers")
+            unused(f"walls[{i}]", w, "layers", "on a block wall", "a block's size sets its layers")
             if w.open_sides:
                 notes.append(f"walls[{i}].open_sides has no effect on a block wall (it applies to type = 'box')")
         elif w.normal:

@@ -195,26 +195,25 @@ class Simulation:
         row.update(self.observer.observe(self.t, ps.fields, dec))
         return row
 
-    def write_snapshot(self, name: str | None = None, fields: dict | None = None):
-        g = fields if name is not None else self.gathered()
+    def write_snapshot(self):
+        g = self.gathered()
         if not self.root:
             return
         nm = self.case.numerics
         p, c = np.empty(len(g["rho"])), np.empty(len(g["rho"]))
         pressure_and_sound_speed(g["rho"], self.case.fluid.rho0, nm.sound_speed, nm.gamma,
                                  nm.background_pressure, p, c)
-        stem = name or f"snap_{self.snap_index:05d}"
+        stem = f"snap_{self.snap_index:05d}"
         attrs = dict(time=self.t, step=self.step_index, dim=self.case.dim, case_name=self.case.case.name)
         hdf5.write_snapshot(self.out / "snapshots" / f"{stem}.h5", g, attrs, extra={"pressure": p})
-        if self.case.run.vtu and name is None:
+        if self.case.run.vtu:
             rel = f"snapshots/{stem}.vtu"
             paraview.write_vtu(self.out / rel, g, {"velocity": g["vel"], "density": g["rho"], "pressure": p,
                                                    "kind": g["kind"].astype(np.int32),
                                                    "id": g["gid"].astype(np.int64)})
             self.pvd_entries.append((self.t, rel))
             paraview.write_pvd(self.out / "particles.pvd", self.pvd_entries)
-        if name is None:
-            self.snap_index += 1
+        self.snap_index += 1
 
     def write_checkpoint(self):
         g = self.gathered()
@@ -332,8 +331,8 @@ class Simulation:
 
     def _save_last_good(self):
         """The state before a step, for a checkpoint should the step diverge. Only the fields a step changes
-        are copied; the others (mass, kind, wall reference positions, offsets) are taken by id from the state
-        after the step when needed."""
+        are copied; the others (STEADY_FIELDS: mass, kind, wall groups, mDBC offsets) are taken by id from the
+        state after the step when needed."""
         return self._counters(), {k: v.copy() for k, v in self.ps.fields.items() if k not in STEADY_FIELDS}
 
     def _write_last_good(self, last_good):

@@ -145,7 +145,7 @@ def _check_attrs(path, attrs: dict) -> None:
         raise CheckpointError(f"{path}: attribute 'case_toml' is not the TOML of a case (corrupt checkpoint; use an "
                               "earlier one)") from None
     try:
-        pvd = json.loads(attrs.get("pvd", "[]"))
+        pvd = json.loads(attrs["pvd"])
         if not isinstance(pvd, list) or not all(isinstance(e, list) and len(e) == 2 and isinstance(e[1], str)
                                                 for e in pvd):
             raise ValueError("not a list of [time, file] pairs")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from psph.config import CaseInfo, RunOutput, _build, _spec, _suggest, _vector
+from psph.config import CaseInfo, RunOutput, _build, _spec, _suggest, _vector, changed_keys
 from psph.errors import CaseError
 from psph.solid.integrate import NewtonSettings
 from psph.solid.materials import Film, Rod
@@ -337,25 +337,6 @@ def _check_wing_mesh(w: Wing) -> None:
                         "corner at the origin)", "set wing.driven = 'root_corner' or add the root rod")
 
 
-def _changed(cls, obj, keys) -> list:
-    """The keys of obj set away from their defaults."""
-    import dataclasses
-
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    changed = []
-    for k in keys:
-        f = fields[k]
-        if f.default is not dataclasses.MISSING:
-            default = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            default = f.default_factory()
-        else:
-            continue   # a key every case sets
-        if getattr(obj, k) != default:
-            changed.append(k)
-    return changed
-
-
 def inert_settings(case: SolidCase) -> list[str]:
     """Keys set away from their defaults that the rest of the structure case switches off (warned of)."""
     n, notes = case.solid_numerics, []
@@ -364,27 +345,27 @@ def inert_settings(case: SolidCase) -> list[str]:
         notes.extend(f"{section}.{k} has no effect {why}" for k in keys)
 
     if n.analysis == "static":
-        note("solid_numerics", _changed(SolidNumerics, n, ("dt", "hht_alpha", "rayleigh_mass", "rayleigh_stiffness",
+        note("solid_numerics", changed_keys(n, ("dt", "hht_alpha", "rayleigh_mass", "rayleigh_stiffness",
                                                            "reuse_tangent")), "in a static analysis")
-        note("run", _changed(SolidRun, case.run, ("t_end", "steps")), "in a static analysis (it has no time steps)")
+        note("run", changed_keys(case.run, ("t_end", "steps")), "in a static analysis (it has no time steps)")
         if case.membrane is not None:
-            note("membrane", _changed(Membrane, case.membrane, ("density",)), "in a static analysis")
+            note("membrane", changed_keys(case.membrane, ("density",)), "in a static analysis")
     else:
-        note("solid_numerics", _changed(SolidNumerics, n, ("load_steps",)), "in a dynamic analysis")
+        note("solid_numerics", changed_keys(n, ("load_steps",)), "in a dynamic analysis")
     if case.solid is not None:
         s = case.solid
         if s.model == "continuum":
-            note("solid", _changed(Solid, s, ("width",)), "with continuum elements (plane strain, per metre depth)")
+            note("solid", changed_keys(s, ("width",)), "with continuum elements (plane strain, per metre depth)")
         else:
-            note("solid", _changed(Solid, s, ("elements_across",)), "with beam elements")
+            note("solid", changed_keys(s, ("elements_across",)), "with beam elements")
         if s.geometry == "turek_hron_beam":
-            note("solid", _changed(Solid, s, ("origin", "length", "thickness")),
+            note("solid", changed_keys(s, ("origin", "length", "thickness")),
                  "with geometry = 'turek_hron_beam' (its size is Turek & Hron's)")
     if case.wing is not None:
         w = case.wing
         if w.mesh:
-            note("wing", _changed(Wing, w, ("element_size", "veins")), "with a mesh file (they shape a preset's mesh)")
+            note("wing", changed_keys(w, ("element_size", "veins")), "with a mesh file (they shape a preset's mesh)")
         if w.model == "quasi_flexible":
-            note("wing", _changed(Wing, w, ("rod_youngs_modulus", "rod_shear_modulus", "rod_diameter", "driven")),
+            note("wing", changed_keys(w, ("rod_youngs_modulus", "rod_shear_modulus", "rod_diameter", "driven")),
                  "on the quasi-flexible wing (rigid panels on springs)")
     return notes
