@@ -11,6 +11,7 @@ import numpy as np
 
 from psph.config import Case
 from psph.kernels import KERNELS, normalisation
+from psph.kinds import Kind
 from psph.neighbours import Grid, sort_by_cell
 from psph.particles import ParticleSet, gather, is_identity, rows_of
 from psph.physics import fluid
@@ -232,7 +233,7 @@ BOUNDARY_COST = 0.25
 
 def pair_cost_weights(kind: np.ndarray) -> np.ndarray:
     """Each particle's share of the pair-kernel work, for balancing slabs by work rather than by count."""
-    return np.where(kind == 0, 1.0, BOUNDARY_COST)
+    return np.where(kind == Kind.FLUID, 1.0, BOUNDARY_COST)
 
 
 def work_item_chunks(n: int, threads: int) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from psph.kinds import Kind
 from psph.neighbours import MAX_ROWS, neighbour_rows
 
 
@@ -22,7 +23,7 @@ def _count(pos, kind, active, origin, cell, ncell, support, cell_start):
         n_rows = neighbour_rows(pos[:, i].copy(), origin, cell, ncell, support, cell_start, rows)
         for k in range(n_rows):
             for j in range(rows[k, 0], rows[k, 1]):
-                if kind[i] != 0 and kind[j] != 0:
+                if kind[i] != Kind.FLUID and kind[j] != Kind.FLUID:
                     continue  # a wall particle interacts with fluid only
                 scanned[i] += 1
                 r2 = 0.0
@@ -39,7 +40,7 @@ def pair_counts(rhs, ps) -> tuple[int, int]:
     (owned particles only, ghosts as neighbours): the work the interaction kernel does."""
     arr, active, _, cell_start = rhs.neighbourhood(ps, ("pos", "gid", "kind"))
     if not rhs.sw.dbc_walls:
-        active = active & (arr["kind"] == 0)  # under mDBC the pair kernel skips wall particles
+        active = active & (arr["kind"] == Kind.FLUID)  # under mDBC the pair kernel skips wall particles
     grid = rhs.grid
     pairs, scanned = _count(arr["pos"], arr["kind"], active, grid.origin, grid.cell, grid.ncell, grid.support,
                             cell_start)

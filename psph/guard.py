@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from psph.errors import SimulationDiverged
+from psph.kinds import Kind
 
 
 class StabilityGuard:
@@ -54,7 +55,7 @@ class StabilityGuard:
                 i = int(np.flatnonzero(bad)[0])
                 return (f"{name} of particle {int(gid[i])} is not finite (NaN or infinite; likely cause: "
                         f"an unstable time step, try a smaller numerics.cfl)")
-        fl = ps["kind"] == 0
+        fl = ps["kind"] == Kind.FLUID
         ratio = ps["rho"][fl] / self.rho0
         lo, hi = self.band
         out = (ratio < lo) | (ratio > hi)

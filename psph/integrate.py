@@ -20,6 +20,7 @@ from numba import njit, prange
 from psph.assemble import FluidRHS, Rates
 from psph.cases.build import wall_motion
 from psph.config import expected_max_speed
+from psph.kinds import Kind
 from psph.particles import ParticleSet, copy_of
 
 
@@ -64,7 +65,7 @@ def _fluid_maxima(acc, signal, kind):
     count = np.zeros(n_chunks, np.int64)
     for c in prange(n_chunks):
         for i in range(c * MAX_CHUNK, min(n, (c + 1) * MAX_CHUNK)):
-            if kind[i] != 0:
+            if kind[i] != Kind.FLUID:
                 continue
             a2 = acc[i, 0] * acc[i, 0]
             for k in range(1, dim):
@@ -82,7 +83,7 @@ def _fluid_maxima(acc, signal, kind):
 @njit(inline="always", cache=True)
 def _store_density(rho, i, v, kind, dbc, rho0):
     """Fluid takes the new density v; DBC walls too, but never below rho0 (a wall does not pull)."""
-    if kind[i] == 0:
+    if kind[i] == Kind.FLUID:
         rho[i] = v
     elif dbc:
         rho[i] = rho0 if v < rho0 else v  # a NaN stays NaN, for the guard
@@ -181,7 +182,7 @@ class Integrator:
         _density_corrector(ps["rho"], ps["rho_n"], rates.drho, dt, ps["kind"], self.dbc, self.rho0)
         _corrector(ps["vel"], ps["pos"], ps["vel_n"], ps["pos_n"], rates.acc, dt)
         if rates.gradc is not None:
-            self._shift(ps, rates, dt, ps["kind"] == 0)
+            self._shift(ps, rates, dt, ps["kind"] == Kind.FLUID)
         for k in ("pos_n", "vel_n", "rho_n"):
             del ps.fields[k]
         self._move_walls(ps, t + dt)
@@ -192,7 +193,7 @@ class Integrator:
         rates = self.rhs.evaluate(ps)
         self._update_tau(ps, rates)
         dt = self.time_step(ps, rates)
-        fl = ps["kind"] == 0
+        fl = ps["kind"] == Kind.FLUID
         euler = step_index % self.case.numerics.verlet_euler_every == 0
         v, rho = ps["vel"], ps["rho"]
         v_base = v if euler else ps["vel_prev"]

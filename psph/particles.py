@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from psph.kinds import Kind
+
 
 @njit(parallel=True, cache=True)
 def _gather(own, ghost, index, out):
@@ -92,7 +94,7 @@ def rows_of(a: np.ndarray) -> np.ndarray:
     _transpose(a, out)
     return out
 
-# Fields: pos, vel (n, dim); rho, mass; kind (int8: 0 fluid, 1 wall); gid (int64, global id fixed for
+# Fields: pos, vel (n, dim); rho, mass; kind (int8, psph.kinds.Kind); gid (int64, global id fixed for
 # the run). Where a case needs them: group (int16 wall motion group, 0 fixed) and pos_ref (wall position
 # at t = 0) for moving walls; offset (mDBC ghost node = pos + offset); tau (SPS); vel_prev, rho_prev
 # (Verlet); velv (mDBC no-slip viscous velocity); slide (a sliding wall surface's velocity, the particles at rest).
@@ -141,7 +143,7 @@ class ParticleSet:
 
     @property
     def fluid(self) -> np.ndarray:
-        return self.fields["kind"] == 0
+        return self.fields["kind"] == Kind.FLUID
 
     def nbytes(self) -> int:
         return sum(v.nbytes for v in self.fields.values())

@@ -28,6 +28,7 @@ from psph.io.layout import CHECKPOINT, LAST_GOOD, PICTURES
 from psph.io.pictures import RunPictures
 from psph.io.summary import hms, remaining_seconds, write_summary
 from psph.io.timeseries import TimeSeries, keep_rows_through
+from psph.kinds import Kind
 from psph.particles import ParticleSet
 from psph.physics.eos import pressure_and_sound_speed
 from psph.probes import make_probes
@@ -177,7 +178,7 @@ class Simulation:
 
     def _diagnostics(self) -> dict:
         ps, dec = self.ps, self.dec
-        fl = ps["kind"] == 0
+        fl = ps["kind"] == Kind.FLUID
         m, v, rho = ps["mass"][fl], ps["vel"][fl], ps["rho"][fl]
         v2 = (v * v).sum(axis=1) if len(v) else np.zeros(0)
         row = {
@@ -234,7 +235,7 @@ class Simulation:
         self._prepare_output(append=restarted)
         case = self.case
         self.say(f"psph {__version__}: case {case.case.name}, {case.dim}D, {self.n_total} particles "
-                 f"({int(self.dec.sum(int((self.ps['kind'] == 0).sum())))} fluid), dp = {case.numerics.dp:g} m, "
+                 f"({int(self.dec.sum(int((self.ps['kind'] == Kind.FLUID).sum())))} fluid), dp = {case.numerics.dp:g} m, "
                  f"h = {case.h:.4g} m, {self.dec.size} rank(s), {_threads()} thread(s) each")
         if self.dec.size > 1:
             self.say(f"slabs along {'xyz'[self.dec.axis]}: bounds {np.round(self.dec.bounds[1:-1], 6).tolist()}")
@@ -422,7 +423,7 @@ class Simulation:
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # Linux: KiB
         return {
             "case": self.case.case.name, "dim": self.case.dim, "n_particles": self.n_total,
-            "n_fluid": int(self.dec.sum(int((self.ps["kind"] == 0).sum()))),
+            "n_fluid": int(self.dec.sum(int((self.ps["kind"] == Kind.FLUID).sum()))),
             "n_ranks": self.dec.size, "threads_per_rank": _threads(), "dp": self.case.numerics.dp,
             "h": self.case.h, "steps": steps, "total_steps": self.step_index, "t_end": self.t,
             "wall_seconds": wall,

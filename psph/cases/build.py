@@ -7,11 +7,11 @@ import math
 import numpy as np
 
 from psph.config import Case, Wall, box_wall_extent, wall_layers_for
+from psph.kinds import KIND_DTYPE, Kind
 from psph.particles import ParticleSet
 from psph.physics.eos import density_from_pressure
 from psph.validation.references import LATTICE_PHASE, taylor_green_pressure, taylor_green_velocity
 
-FLUID, BOUNDARY = 0, 1
 JITTER_SEED = 20261214   # a disordered start is the same on every run and rank
 
 
@@ -100,7 +100,7 @@ def wetted_walls(case: Case, pos: np.ndarray, kind: np.ndarray) -> np.ndarray:
     through fluid neighbours, so a dry wall given the pressure of its depth would keep it until water arrives."""
     from scipy.spatial import cKDTree
 
-    wall = kind == BOUNDARY
+    wall = kind == Kind.WALL
     wet = np.zeros(len(pos), bool)
     if not wall.any() or wall.all():
         return wet
@@ -135,7 +135,7 @@ def build_particles(case: Case) -> ParticleSet:
         pts = lattice(b.min, b.max, dp)
         pos.append(pts)
         vel.append(np.tile(np.array(b.velocity or (0.0,) * dim, float), (len(pts), 1)))
-        kind.append(np.full(len(pts), FLUID, np.int8))
+        kind.append(np.full(len(pts), Kind.FLUID, KIND_DTYPE))
         group.append(np.zeros(len(pts), np.int16))
         offset.append(np.zeros_like(pts))
     _, group_vel = wall_motion(case, 0.0)
@@ -146,22 +146,22 @@ def build_particles(case: Case) -> ParticleSet:
         pos.append(pts)
         vel.append(np.tile(group_vel[g], (len(pts), 1)))
         slide.append(surface_slide(case, w, pts))
-        kind.append(np.full(len(pts), BOUNDARY, np.int8))
+        kind.append(np.full(len(pts), Kind.WALL, KIND_DTYPE))
         group.append(np.full(len(pts), g, np.int16))
         offset.append(off)
     pos = np.concatenate(pos)
     kind = np.concatenate(kind)
     vel = np.concatenate(vel)
     if case.fluid.jitter:   # the same seed on every rank: each builds the same particles
-        fl = kind == FLUID
+        fl = kind == Kind.FLUID
         rng = np.random.default_rng(JITTER_SEED)
         pos[fl] += rng.uniform(-case.fluid.jitter, case.fluid.jitter, pos[fl].shape) * dp
     p = np.full(len(pos), 0.0)
     if case.fluid.hydrostatic_start:
-        p = _hydrostatic_pressure(case, pos, pos[kind == FLUID])
-        p[(kind == BOUNDARY) & ~wetted_walls(case, pos, kind)] = 0.0
+        p = _hydrostatic_pressure(case, pos, pos[kind == Kind.FLUID])
+        p[(kind == Kind.WALL) & ~wetted_walls(case, pos, kind)] = 0.0
     if case.fluid.initial_flow == "taylor_green":
-        fl = kind == FLUID
+        fl = kind == Kind.FLUID
         vel[fl], p[fl] = taylor_green_field(case, pos[fl])
     rho = density_from_pressure(p, rho0, num.sound_speed, num.gamma)
     n = len(pos)

@@ -2,7 +2,8 @@
 
 Schema (both kinds of file): attributes `time`, `step`, `dim`, `case_name`, `psph_version`; one dataset per
 field, one row per particle, rows ordered by global id `id`:
-  id (int64), pos (n, dim) m, vel (n, dim) m/s, rho kg/m^3, mass kg, kind (0 fluid, 1 wall).
+  id (int64), pos (n, dim) m, vel (n, dim) m/s, rho kg/m^3, mass kg, kind (psph.kinds.Kind: 0 fluid, 1 wall,
+  2 inlet buffer, 3 outlet buffer).
 Snapshots keep them in the group `particles`, with pressure (Pa) added. Checkpoints keep them in the group
 `state`, with every other field of the run state (wall reference positions, mDBC offsets, SPS stresses,
 Verlet history), plus the attributes `case_toml`, `next_output`, `next_series`, `snap_index` and `pvd`, so
@@ -27,9 +28,9 @@ except ModuleNotFoundError:  # Python 3.10
 
 from psph import __version__
 from psph.errors import CheckpointError
+from psph.kinds import Kind, describe
 
 SNAPSHOT_FIELDS = ("pos", "vel", "rho", "mass", "kind")
-KINDS = (0, 1)   # fluid, wall
 # checkpoint attributes: name -> (type, check, what it must be)
 CHECKPOINT_ATTRS = {
     "time": (float, lambda v: 0 <= v < 1e100, "a finite time >= 0"),
@@ -196,11 +197,11 @@ def _check_fields(path, fields: dict, dim: int) -> None:
     dup = np.flatnonzero(ids[1:] == ids[:-1])
     if len(dup):
         raise CheckpointError(f"{path}: particle id {int(ids[dup[0]])} appears more than once (corrupt checkpoint)")
-    unknown = ~np.isin(fields["kind"], KINDS)
+    unknown = ~np.isin(fields["kind"], [int(k) for k in Kind])
     if unknown.any():
         i = int(np.flatnonzero(unknown)[0])
         raise CheckpointError(f"{path}: particle {int(fields['gid'][i])} has kind {int(fields['kind'][i])}, not one "
-                              f"of {list(KINDS)} (fluid, wall) (corrupt checkpoint)")
+                              f"of {describe(Kind)} (corrupt checkpoint)")
     if not (fields["rho"] > 0).all() or not (fields["mass"] > 0).all():
         raise CheckpointError(f"{path}: a density or mass is not positive (corrupt checkpoint)")
     _, first, counts = np.unique(fields["pos"], axis=0, return_index=True, return_counts=True)

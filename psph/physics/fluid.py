@@ -28,12 +28,12 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from psph.kernels import kernel_f, kernel_f32
+from psph.kinds import Kind
 from psph.neighbours import MAX_ROWS, neighbour_rows
 
 # switches
 VISC_NONE, VISC_ARTIFICIAL, VISC_LAMINAR = 0, 1, 2
 DIFF_NONE, DIFF_MOLTENI, DIFF_FOURTAKAS = 0, 1, 2
-FLUID, BOUNDARY = 0, 1
 
 # layout of the parameter array
 (P_H, P_AD, P_C0, P_RHO0, P_GAMMA, P_NU, P_ALPHA, P_DELTA, P_ETA2, P_GX, P_GY, P_GZ,
@@ -248,7 +248,7 @@ def rates_kernel(sw: Switches):
             for l in range(LANES):
                 lane[Q_ID, l] = F(l)  # lane numbers as floats: the lane masks compare floats (see lane_window)
             for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
-                if not active[i] or (not dbc and kind[i] != FLUID):
+                if not active[i] or (not dbc and kind[i] != Kind.FLUID):
                     continue
                 o = dest[i]
                 for a in range(dim):
@@ -259,7 +259,7 @@ def rates_kernel(sw: Switches):
                 u0, v0 = V[0, i], V[1, i]
                 w0 = V[2, i] if three else zero
                 rho_i = rho[i]
-                if kind[i] != FLUID:
+                if kind[i] != Kind.FLUID:
                     # DBC wall particle: its density follows the fluid that compresses it
                     dr = 0.0
                     for k in range(n_rows):
@@ -272,7 +272,7 @@ def rates_kernel(sw: Switches):
                                 j = j0 + l
                                 dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
                                 in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
-                                keep = in_row & (r2 < s2) & (kind[j] == FLUID)
+                                keep = in_row & (r2 < s2) & (kind[j] == Kind.FLUID)
                                 any_keep |= keep
                                 f = (kernel_f32(kern, np.sqrt(r2) * inv_h, a_d, h) if per_lane
                                      else kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h))
@@ -335,7 +335,7 @@ def rates_kernel(sw: Switches):
                             cdr = m_j * f * vdx
                             inv_r2e = one / (r2 + eta2)
                             mu = h * vdx * inv_r2e
-                            fluid_j = kind[j] == FLUID
+                            fluid_j = kind[j] == Kind.FLUID
                             if diff != DIFF_NONE:
                                 drho_ji = rho_j - rho_i
                                 if diff == DIFF_FOURTAKAS:

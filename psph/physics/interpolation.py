@@ -23,7 +23,8 @@ from numba import njit, prange
 
 from psph.kernels import kernel_f, kernel_w
 from psph.neighbours import MAX_ROWS, neighbour_rows
-from psph.physics.fluid import FLUID, P_AD, P_H
+from psph.kinds import Kind
+from psph.physics.fluid import P_AD, P_H
 
 DET_MIN = 1e-3  # relative determinant below which the corrected interpolation is not trusted
 # the columns a point_sampler writes per point, in this order, before the interpolated rows of its `fields`
@@ -110,7 +111,7 @@ def fluid_moments(dim, n_fields, kern, quadratic, x0, X, fields, rho, mass, kind
     n_rows = neighbour_rows(x0, origin, cell, ncell, support, cell_start, rows)
     for k in range(n_rows):
         for j in range(rows[k, 0], rows[k, 1]):
-            if kind[j] != FLUID:
+            if kind[j] != Kind.FLUID:
                 continue
             r2 = 0.0
             for a in range(dim):

@@ -30,7 +30,8 @@ import numpy as np
 from numba import njit, prange
 
 from psph.kernels import kernel_w
-from psph.physics.fluid import BOUNDARY, P_AD, P_H, P_RHO0, P_RHO_P0
+from psph.kinds import Kind
+from psph.physics.fluid import P_AD, P_H, P_RHO0, P_RHO_P0
 from psph.physics.interpolation import (add_to_fit, fluid_moments, quadratic_basis, quadratic_terms,
                                         solve_first_order, solve_small)
 
@@ -130,7 +131,7 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False):
         a_d = prm[P_AD]
         rho0 = prm[P_RHO0]
         for b in prange(n):
-            if kind[b] != BOUNDARY or not active[b]:
+            if kind[b] != Kind.WALL or not active[b]:
                 continue
             xg = np.empty(dim)
             for a in range(dim):

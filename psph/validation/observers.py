@@ -4,7 +4,7 @@
 `observe(t, fields, reduce)` at every time-series row with the rank-local owned particles and
 `metrics(t, fields)` once at the end with all particles, then `comparison(t, fields)` with the same: the
 panels of the comparison picture (psph.validation.comparison; none by default). `fields` holds numpy
-arrays 'pos' (n, dim), 'vel' (n, dim), 'rho', 'mass', 'kind' (0 fluid, 1 wall) and 'gid'; `reduce` has
+arrays 'pos' (n, dim), 'vel' (n, dim), 'rho', 'mass', 'kind' (psph.kinds.Kind) and 'gid'; `reduce` has
 global .max, .min and .sum (floats; arrays for .sum). Every observer keeps its own columns' history, so all ranks hold
 the same history and `metrics` needs no communication. Metrics are plain floats, nan when not
 computable. Geometry is taken from the case: fluid edges are those of the particle lattice (the
@@ -19,12 +19,12 @@ from array import array
 import numpy as np
 
 from psph.kernels import KERNELS, kernel_w, normalisation
+from psph.kinds import Kind
 from psph.validation.comparison import Curve, Panel
 from psph.validation.references import (GHIA_REYNOLDS, ghia_cavity, hydrostatic_pressure, martin_moyce,
                                         poiseuille_velocity, taylor_green_decay_rate, taylor_green_velocity,
                                         LATTICE_PHASE)
 
-FLUID = 0
 NAN = math.nan
 
 
@@ -156,7 +156,7 @@ class HydrostaticObserver(Observer):
         self.depth = self.surface - edges[0]
 
     def _row(self, t, fields, reduce):
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         ke, mass = reduce.sum(np.array([_kinetic_energy(fields, fluid), float(np.sum(fields["mass"][fluid]))]))
         return {"max_speed": reduce.max(_local_max(_speed(fields, fluid))),
                 "kinetic_energy_per_mass": ke / mass if mass > 0 else NAN}
@@ -164,7 +164,7 @@ class HydrostaticObserver(Observer):
     def metrics(self, t, fields):
         self._catch_up(t, fields)
         case, gh = self.case, self.g * self.depth
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         if not (gh > 0 and fluid.any()):
             return dict.fromkeys(("pressure_max_rel_error", "pressure_l2_rel_error", "pressure_rel_error_bottom",
                                   "drift_max_speed_over_sqrt_gH", "kinetic_energy_per_mass_max_over_gH"), NAN)
@@ -187,7 +187,7 @@ class HydrostaticObserver(Observer):
         return height, p_num, hydrostatic_pressure(self.surface - height, rho0, self.g)
 
     def comparison(self, t, fields):
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         if not (self.g * self.depth > 0 and fluid.any()):
             return []
         height, p_num, _ = self._pressures(fields, fluid)
@@ -214,11 +214,11 @@ class PoiseuilleObserver(Observer):
         self.F, self.nu = float(case.gravity[0]), case.fluid.nu
 
     def _row(self, t, fields, reduce):
-        return {"u_max": reduce.max(_local_max(fields["vel"][fields["kind"] == FLUID, 0]))}
+        return {"u_max": reduce.max(_local_max(fields["vel"][fields["kind"] == Kind.FLUID, 0]))}
 
     def metrics(self, t, fields):
         self._catch_up(t, fields)
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         if not (self.nu > 0 and self.F != 0 and fluid.any()):
             return dict.fromkeys(("velocity_linf_error", "velocity_l2_error", "velocity_linf_error_steady"), NAN)
         y, u = fields["pos"][fluid, 1] - self.y0, fields["vel"][fluid, 0]
@@ -231,7 +231,7 @@ class PoiseuilleObserver(Observer):
 
     def comparison(self, t, fields):
         self._catch_up(t, fields)
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         if not (self.nu > 0 and self.F != 0 and fluid.any()):
             return []
         scale = self.F * self.L ** 2 / (8.0 * self.nu)
@@ -277,7 +277,7 @@ class TaylorGreenObserver(Observer):
         self.Re = self.U * self.L / case.fluid.nu if case.fluid.nu > 0 else math.inf
 
     def _row(self, t, fields, reduce):
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         return {"u_max": reduce.max(_local_max(_speed(fields, fluid))),
                 "kinetic_energy": reduce.sum(_kinetic_energy(fields, fluid))}
 
@@ -290,7 +290,7 @@ class TaylorGreenObserver(Observer):
         b_energy = 0.5 * _log_slope(times, self.series("kinetic_energy"), t_start)
         out = {"decay_rate_error": abs(b_fit - b) / abs(b) if b else NAN,
                "decay_rate_error_energy": abs(b_energy - b) / abs(b) if b else NAN}
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         if not fluid.any():
             return {**out, "velocity_l1_error": NAN, "velocity_linf_error": NAN}
         rel = fields["pos"][fluid, :2] - self.origin[:2]
@@ -346,7 +346,7 @@ class DamBreakObserver(Observer):
         self.time_scale = math.sqrt(2.0 * g / self.a)
 
     def _row(self, t, fields, reduce):
-        toe = (fields["kind"] == FLUID) & (self.sign * fields["pos"][:, self.axis] - self.floor < 0.5 * self.a)
+        toe = (fields["kind"] == Kind.FLUID) & (self.sign * fields["pos"][:, self.axis] - self.floor < 0.5 * self.a)
         front = reduce.max(_local_max(fields["pos"][toe, 0]))
         z = front - self.back if math.isfinite(front) else NAN
         return {"front_z": z, "front_Z": z / self.a, "front_T": t * self.time_scale}
@@ -412,7 +412,7 @@ def corrected_interpolation(case, fields, points, values):
     the weighted least-squares fit value + gradient . (x_j - x) with weights V_j W(x - x_j), exact for a
     linear field even where the support is cut by a wall; nan where fewer than dim + 1 fluid particles
     are in reach. Brute force over all particles: for a few dozen points at the end of a run."""
-    fluid = fields["kind"] == FLUID
+    fluid = fields["kind"] == Kind.FLUID
     pos, vol = fields["pos"][fluid], fields["mass"][fluid] / fields["rho"][fluid]
     values = np.asarray(values, dtype=float)[fluid]
     h, dim = case.h, case.dim
@@ -458,7 +458,7 @@ class CavityObserver(Observer):
         self.ghia = ghia_cavity(near[0]) if near else None
 
     def _row(self, t, fields, reduce):
-        fluid = fields["kind"] == FLUID
+        fluid = fields["kind"] == Kind.FLUID
         ke, mass = reduce.sum(np.array([_kinetic_energy(fields, fluid), float(np.sum(fields["mass"][fluid]))]))
         return {"kinetic_energy_per_mass": ke / mass / self.U ** 2 if mass > 0 else NAN}
 
@@ -483,7 +483,7 @@ class CavityObserver(Observer):
         return tuple(lines)
 
     def comparison(self, t, fields):
-        if self.ghia is None or not (fields["kind"] == FLUID).any():
+        if self.ghia is None or not (fields["kind"] == Kind.FLUID).any():
             return []
         s = np.linspace(0.01, 0.99, 99)
         re = f"Ghia et al. (1982), Re = {self.re:.0f}"
