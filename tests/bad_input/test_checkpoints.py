@@ -67,7 +67,7 @@ GARBLED = {
     "nan-density": (_edit_field("rho", _nan_at(0)), ["dataset 'rho'", "NaN or infinite", "row 0"]),
     "duplicated-ids": (_edit_field("id", _duplicate_id), ["appears more than once"]),
     "unknown-kind": (_edit_field("kind", lambda a: np.where(np.arange(len(a)) == 3, 7, a).astype(a.dtype)),
-                     ["has kind 7", "fluid, wall"]),
+                     ["has kind 7", "0 (fluid), 1 (wall)"]),
     "three-columns-in-2d": (_edit_field("pos", lambda a: np.column_stack([a, a[:, :1]])),
                             ["dataset 'pos'", "columns", "2D"]),
     "short-dataset": (_edit_field("rho", lambda a: a[:-1]), ["dataset 'rho'", "rows"]),

@@ -9,14 +9,15 @@ sys.path.insert(0, str(ROOT))
 
 from benchmarks import stress  # noqa: E402
 from benchmarks.common import load_case  # noqa: E402
-from psph.cases.build import FLUID, build_particles  # noqa: E402
+from psph.cases.build import build_particles  # noqa: E402
+from psph.kinds import Kind  # noqa: E402
 
 
 def test_jittered_start_moves_fluid_only_within_its_bound_and_repeats():
     case, _ = load_case("hydrostatic-2d", ["fluid.jitter=0.2"])
     still, _ = load_case("hydrostatic-2d", [])
     a, b, ref = build_particles(case), build_particles(case), build_particles(still)
-    fluid = a["kind"] == FLUID
+    fluid = a["kind"] == Kind.FLUID
     move = a["pos"] - ref["pos"]
     dp = case.numerics.dp
     assert (a["pos"] == b["pos"]).all()                                   # the same on every run (and rank)
