@@ -9,14 +9,18 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from psph.cases.build import count_particles
 from psph.config import Case
 from psph.kernels import KERNELS, normalisation
 from psph.kinds import Kind
 from psph.neighbours import Grid, sort_by_cell
 from psph.particles import ParticleSet, gather, is_identity, rows_of
 from psph.physics import fluid
+from psph.physics.body_forces import BodyPairForces, body_force_kernel, body_pair_forces
 from psph.physics.eos import pressure_and_sound_speed
+from psph.physics.buffers import buffer_kernel
 from psph.physics.walls import mdbc_kernel
+from psph.zones.runtime import OpenBoundaries
 
 VISCOSITY = {"none": fluid.VISC_NONE, "artificial": fluid.VISC_ARTIFICIAL, "laminar": fluid.VISC_LAMINAR}
 DIFFUSION = {"none": fluid.DIFF_NONE, "molteni": fluid.DIFF_MOLTENI, "fourtakas": fluid.DIFF_FOURTAKAS}
@@ -39,7 +43,8 @@ def switches_for(case: Case) -> fluid.Switches:
     n = case.numerics
     return fluid.Switches(dim=case.dim, kernel=KERNELS[n.kernel], viscosity=VISCOSITY[n.viscosity],
                           sps=n.sps, diffusion=DIFFUSION[n.density_diffusion], shifting=n.shifting != "none",
-                          dbc_walls=n.boundary == "dbc", float32=n.precision == "float32")
+                          dbc_walls=n.boundary == "dbc", float32=n.precision == "float32",
+                          open_boundaries=bool(case.inlets or case.outlets))
 
 
 def neighbour_grid(case: Case) -> Grid:
@@ -80,6 +85,7 @@ class Rates:
     gradc: np.ndarray | None = None
     divr: np.ndarray | None = None
     pairs: int = 0
+    body: BodyPairForces | None = None  # the fluid's force on each owned wall particle of a body (cases with bodies)
 
 
 @dataclass
@@ -101,9 +107,13 @@ class FluidRHS:
         self.kernel = fluid.rates_kernel(self.sw)
         self.mdbc = case.numerics.boundary == "mdbc" and bool(case.walls)
         self.no_slip = self.mdbc and case.numerics.no_slip
-        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip,
-                                        case.numerics.no_slip_rule == "quadratic") if self.mdbc else None)
+        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip, case.numerics.no_slip_rule == "quadratic",
+                                        self.sw.open_boundaries) if self.mdbc else None)
+        # open boundaries: the buffers' state at each evaluation, the crossings after each step (the integrator)
+        self.zones = OpenBoundaries(case, count_particles(case)) if self.sw.open_boundaries else None
+        self.buffer_kernel = buffer_kernel(case.dim, self.sw.kernel) if self.zones else None
         self.sliding = any(w.sliding for w in case.walls)
+        self.body_kernel = body_force_kernel(case.dim, self.sw.kernel, self.sw.viscosity) if case.bodies else None
         self.times = PhaseTimes()
 
     @property
@@ -162,6 +172,8 @@ class FluidRHS:
         # the no-slip rule and the viscous terms see a sliding surface's velocity, the continuity and pressure
         # terms only the particles' motion: a surface sliding along itself pushes no fluid
         surface = self._surface_velocity(arr)
+        if self.zones:   # before the walls: a wall beside a zone sees the buffers as fluid
+            self._buffer_state(ps, arr, active, perm, cell_start)
         if self.mdbc:
             self._wall_state(ps, arr, surface, active, perm, cell_start)
         sw = self.sw
@@ -187,6 +199,9 @@ class FluidRHS:
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,
                       gradc if sw.shifting else None, divr if sw.shifting else None)
+        if self.body_kernel is not None:
+            rates.body = body_pair_forces(self.body_kernel, ps["body"], arr, VV, p, c, active, dest, grid,
+                                          cell_start, self.prm)
         tm = self.times
         tm.interaction += time.perf_counter() - t3
         tm.evaluations += 1
@@ -211,6 +226,23 @@ class FluidRHS:
         names = ("rho", "velv") if self.no_slip else ("rho",)
         if self.no_slip:
             ps["velv"][own] = velv[:, active].T
+        arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
+
+    def _buffer_state(self, ps, arr, active, perm, cell_start):
+        """Inlet and outlet buffers: the density and velocity their zones extrapolate from the fluid."""
+        grid = self.grid
+        rho_b, vel_b = arr["rho"].copy(), arr["vel"].copy()
+        self.buffer_kernel(arr["pos"], arr["vel"], arr["rho"], arr["mass"], arr["kind"], active, self.zones.table,
+                           grid.origin, grid.cell, grid.ncell, cell_start, self.prm, rho_b, vel_b)
+        if perm is None:
+            ps["rho"][:] = rho_b
+            ps["vel"][:] = vel_b.T
+            arr["rho"], arr["vel"] = rho_b, vel_b
+            return
+        own = perm[active]
+        ps["rho"][own] = rho_b[active]
+        ps["vel"][own] = vel_b[:, active].T
+        names = ("rho", "vel")
         arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
 
     def _surface_velocity(self, arr):

@@ -39,9 +39,9 @@ class CaseInfo:
     dim: int = _spec(choices=(2, 3), doc="2 or 3 space dimensions")
     description: str = _spec("", doc="one line shown by psph --list")
     validation: str = _spec("none", choices=("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break",
-                                             "cavity", "turek_hron_csm1", "turek_hron_csm2", "turek_hron_csm3",
-                                             "cantilever_elastica", "hencky_membrane", "quasi_flexible_static",
-                                             "energy_balance"),
+                                             "cavity", "channel", "wind_tunnel", "turek_hron_cfd", "turek_hron_csm1",
+                                             "turek_hron_csm2", "turek_hron_csm3", "cantilever_elastica",
+                                             "hencky_membrane", "quasi_flexible_static", "energy_balance"),
                             doc="which reference the run is checked against")
 
 
@@ -79,13 +79,20 @@ class Fluid:
 
 @dataclass(frozen=True, kw_only=True)
 class Wall:
-    """Boundary particles: `box` is a tank shell around [min, max]; `block` a slab with a given face."""
-    type: str = _spec(choices=("box", "block"), doc="box (tank around min..max) or block")
-    min: tuple = _spec(doc="inner lower corner (box) or block lower corner, m")
-    max: tuple = _spec(doc="inner upper corner (box) or block upper corner, m")
+    """Boundary particles: `box` is a tank shell around [min, max]; `block` a slab with a given face (or, without
+    one, standing free in the fluid); `disk` a filled disk (3D: a cylinder along z) the fluid may cover."""
+    type: str = _spec(choices=("box", "block", "disk"), doc="box (tank around min..max), block or disk")
+    min: tuple = _spec([], doc="box: inner lower corner; block: lower corner, m")
+    max: tuple = _spec([], doc="box: inner upper corner; block: upper corner, m")
     layers: int = _spec(3, minimum=1, doc="particle layers of a box wall")
     open_sides: tuple = _spec([], items="str", doc="box sides without wall, e.g. ['+y']")
-    normal: tuple = _spec([], direction=True, doc="block: unit normal of its fluid-facing face")
+    normal: tuple = _spec([], direction=True, doc="block: unit normal of its fluid-facing face (empty: every "
+                                                  "face faces fluid, mDBC mirrors across the nearest one)")
+    centre: tuple = _spec([], doc="disk: its centre, m (3D: the middle of the cylinder's axis, along z)")
+    radius: float = _spec(0.0, minimum=0.0, doc="disk: radius, m")
+    length: float = _spec(0.0, minimum=0.0, doc="3D disk: the cylinder's length along z, m")
+    body: str = _spec("", doc="the [[bodies]] name this wall belongs to: the fluid's force on it is reported "
+                              "('' = none)")
     velocity: tuple = _spec([], doc="constant wall velocity, m/s")
     amplitude: tuple = _spec([], doc="oscillation amplitude per axis, m: x = x0 + A sin(2 pi f t)")
     frequency: float = _spec(0.0, minimum=0.0, doc="oscillation frequency, Hz")
@@ -106,6 +113,27 @@ class Wall:
     def sliding(self) -> bool:
         """Its surface has a velocity while its particles stay in place."""
         return bool(self.surface_velocity or self.surface_rotation)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Body:
+    """A body: the walls whose `body` names it. The force and moment the fluid exerts on it are reported each
+    step (psph.forces), with drag and lift coefficients C = 2 F / (rho U^2 D) (3D: / (rho U^2 A)) when the
+    references are given."""
+    name: str = _spec(doc="body name: walls name it in their `body` key, and it begins its time-series columns "
+                          "(letters, digits and '_')")
+    moment_centre: tuple = _spec(doc="the point the moment is taken about, m")
+    reference_speed: float = _spec(0.0, minimum=0.0, doc="U of the coefficients, m/s (0 = no coefficients)")
+    reference_length: float = _spec(0.0, minimum=0.0, doc="2D: D of the coefficients, m (a cylinder's diameter)")
+    reference_area: float = _spec(0.0, minimum=0.0, doc="3D: A of the coefficients, m^2 (a frontal or plan area)")
+    reference_density: float = _spec(0.0, minimum=0.0, doc="rho of the coefficients, kg/m^3 (0 = fluid.rho0)")
+    drag_axis: str = _spec("x", choices=("x", "y", "z"), doc="the axis of the drag force (C_D)")
+    lift_axis: str = _spec("y", choices=("x", "y", "z"), doc="the axis of the lift force (C_L)")
+
+    @property
+    def coefficients(self) -> bool:
+        """It asks for C_D and C_L."""
+        return self.reference_speed > 0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -210,6 +238,54 @@ class Probe:
         return tuple(self.points) + line
 
 
+ZONE_FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Zone:
+    """An open boundary: a buffer box of particles on one side of the fluid (psph.zones). Its face is
+    the side of the fluid it lies on; the plane between the box and the fluid is the box's side facing the fluid."""
+    face: str = _spec(choices=ZONE_FACES, doc="the side of the fluid the zone lies on: '-x' is an inlet feeding "
+                                              "+x, or an outlet taking fluid out along -x")
+    min: tuple = _spec(doc="lower corner of the buffer box, m")
+    max: tuple = _spec(doc="upper corner of the buffer box, m: at least a kernel support 2h thick along the face "
+                           "axis; the buffer is the layers of particles filling 2h next to the fluid")
+    velocity: str = _spec("uniform", choices=("uniform", "parabolic", "extrapolated"),
+                          doc="uniform or parabolic (mean speed `speed`, zero on the box's sides across the flow "
+                              "that are not periodic), or extrapolated from the fluid")
+    speed: float = _spec(0.0, doc="mean speed through the face, m/s, positive along the flow (into the fluid at "
+                                  "an inlet, out at an outlet)")
+    ramp_time: float = _spec(0.0, minimum=0.0, doc="the speed rises as (1 - cos(pi t / T)) / 2 over this time, s "
+                                                   "(0: at once)")
+    density: str = _spec("extrapolated", choices=("extrapolated", "fixed"),
+                         doc="the buffer's density: extrapolated from the fluid, or fixed at rho0")
+
+    @property
+    def axis(self) -> int:
+        return "xyz".index(self.face[1])
+
+    @property
+    def side(self) -> int:
+        """-1: the zone lies below the fluid along its axis, +1: above."""
+        return -1 if self.face[0] == "-" else 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class Inlet(Zone):
+    """An inlet: particles enter the fluid at the imposed velocity, and new ones are made behind them."""
+    speed: float = _spec(doc="mean inflow speed, m/s (into the fluid)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outlet(Zone):
+    """An outlet: fluid that crosses its plane becomes buffer, and is deleted past the box's far side."""
+    velocity: str = _spec("extrapolated", choices=("uniform", "parabolic", "extrapolated"),
+                          doc="extrapolated from the fluid (the default), or imposed: uniform or parabolic")
+    density: str = _spec("fixed", choices=("extrapolated", "fixed"),
+                         doc="the buffer's density: fixed at rho0 (the default: zero pressure at the outlet), "
+                             "or extrapolated from the fluid")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Case:
     case: CaseInfo
@@ -219,6 +295,9 @@ class Case:
     run: Run
     walls: tuple = ()
     probes: tuple = ()
+    inlets: tuple = ()
+    outlets: tuple = ()
+    bodies: tuple = ()
 
     @property
     def dim(self) -> int:
@@ -239,7 +318,7 @@ class Case:
 
 
 SECTIONS = {"case": CaseInfo, "domain": Domain, "fluid": Fluid, "numerics": Numerics, "run": Run}
-LISTS = {"walls": Wall, "probes": Probe}
+LISTS = {"walls": Wall, "probes": Probe, "inlets": Inlet, "outlets": Outlet, "bodies": Body}
 NESTED_LISTS = {(Fluid, "blocks"): Block}
 
 
@@ -407,14 +486,33 @@ def box_wall_extent(case: Case, wall: Wall) -> tuple[tuple, tuple]:
     return tuple(lo), tuple(hi)
 
 
+def disk_box(case: Case, wall: Wall) -> tuple[tuple, tuple]:
+    """The box a disk wall (3D: its cylinder) spans: centre -/+ radius (along z: -/+ length / 2)."""
+    c, r = wall.centre, wall.radius
+    lo, hi = [c[0] - r, c[1] - r], [c[0] + r, c[1] + r]
+    if case.dim == 3:
+        lo.append(c[2] - 0.5 * wall.length)
+        hi.append(c[2] + 0.5 * wall.length)
+    return tuple(lo), tuple(hi)
+
+
+def wall_extent(case: Case, wall: Wall) -> tuple[tuple, tuple]:
+    """The box a wall's particles fill."""
+    if wall.type == "box":
+        return box_wall_extent(case, wall)
+    if wall.type == "disk":
+        return disk_box(case, wall)
+    return tuple(wall.min), tuple(wall.max)
+
+
 def _block_in_wall(case: Case, block: Block, wall: Wall) -> bool:
     """Would fluid particles of the block lie among the wall's particles? A box wall's particles fill its
-    extent less the inner box; a part of the block deeper than a quarter spacing counts."""
+    extent less the inner box; a part of the block deeper than a quarter spacing counts. A disk takes the place
+    of the fluid it covers (its lattice checked by _check_disk_lattice)."""
     tol = 0.25 * case.numerics.dp
-    if wall.type == "block":
-        lo, hi = wall.min, wall.max
-    else:
-        lo, hi = box_wall_extent(case, wall)
+    if wall.type == "disk":
+        return False
+    lo, hi = wall_extent(case, wall)
     cut_lo = [max(block.min[a], lo[a]) for a in range(case.dim)]
     cut_hi = [min(block.max[a], hi[a]) for a in range(case.dim)]
     if any(cut_hi[a] - cut_lo[a] <= tol for a in range(case.dim)):
@@ -440,9 +538,12 @@ def _validate_walls_and_periodicity(case: Case, i: int, w: Wall) -> None:
                 raise CaseError(path, f"its {' and '.join(closed)} side lies across the periodic {axis} axis "
                                       f"(the flow wraps through it)", f"add {closed} to open_sides, or make "
                                                                       f"domain.periodic false along {axis}")
-        if w.type == "block" and (w.min[a] < case.domain.min[a] - 1e-12 or w.max[a] > case.domain.max[a] + 1e-12):
+        lo, hi = wall_extent(case, w)
+        if w.type != "box" and (lo[a] < case.domain.min[a] - 1e-12 or hi[a] > case.domain.max[a] + 1e-12):
             raise CaseError(path, f"lies outside the domain along {axis}", "enlarge [domain] or move the wall")
     for j, b in enumerate(case.fluid.blocks):
+        if w.type == "disk":
+            _check_disk_lattice(case, i, w, j, b)
         if _block_in_wall(case, b, w):
             raise CaseError(f"fluid.blocks[{j}]", f"overlaps the particles of walls[{i}] "
                                                   f"({_wall_region(case, w)}): particles would sit on each other",
@@ -451,8 +552,8 @@ def _validate_walls_and_periodicity(case: Case, i: int, w: Wall) -> None:
 
 def _wall_boxes(case: Case, w: Wall):
     """The wall's particle region as (outer box, hole or None)."""
-    if w.type == "block":
-        return (tuple(w.min), tuple(w.max)), None
+    if w.type != "box":
+        return wall_extent(case, w), None
     return box_wall_extent(case, w), (tuple(w.min), tuple(w.max))
 
 
@@ -533,6 +634,22 @@ def _validation_problem(case: Case) -> tuple[str, str] | None:
             return ("the cavity reference is a 2D square of fluid (one block) under one wall whose surface slides, "
                     "with laminar viscosity", "give one square fluid block, one wall a surface_velocity, and "
                     "numerics.viscosity = 'laminar'")
+    if v == "channel" and not (case.dim == 2 and case.inlets and case.inlets[0].face == "-x"
+                               and case.inlets[0].velocity == "uniform" and num_laminar(case)):
+        return ("the channel reference is a 2D channel along x fed by a uniform inlet on its -x side, with laminar "
+                "viscosity", "give an [[inlets]] table with face = '-x' and velocity = 'uniform', and "
+                "numerics.viscosity = 'laminar'")
+    if v == "wind_tunnel" and not (case.inlets and case.outlets and case.inlets[0].velocity == "uniform"
+                                   and not case.walls):
+        return ("the wind-tunnel reference is an empty box (no walls) fed by a uniform inlet and drained by an outlet",
+                "give [[inlets]] (velocity = 'uniform') and [[outlets]] tables and no [[walls]]")
+    if v == "turek_hron_cfd":
+        from psph.validation.turek_hron_cfd import reference_for
+
+        if not (case.dim == 2 and case.inlets and len(case.bodies) == 1 and reference_for(case.inlets[0].speed)):
+            return ("the Turek-Hron CFD reference is a 2D channel with one body (cylinder + flag) fed by an inlet at "
+                    "mean speed 0.2 (CFD1), 1 (CFD2) or 2 m/s (CFD3)", "give one [[bodies]] table and an [[inlets]] "
+                    "table with one of those speeds")
     if v == "taylor_green":
         fills = len(fl.blocks) == 1 and all(abs(fl.blocks[0].min[a] - case.domain.min[a]) < 1e-12
                                             and abs(fl.blocks[0].max[a] - case.domain.max[a]) < 1e-12
@@ -547,7 +664,8 @@ def num_laminar(case: Case) -> bool:
     return case.numerics.viscosity == "laminar" and case.fluid.nu > 0
 
 
-FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break", "cavity")
+FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break", "cavity", "channel",
+                     "wind_tunnel", "turek_hron_cfd")
 
 
 def _validate_grid(case: Case) -> None:
@@ -609,20 +727,23 @@ def _validate(case: Case) -> None:
                 raise CaseError(path, f"overlaps fluid.blocks[{j}]", "make the regions disjoint")
     for i, w in enumerate(case.walls):
         path = f"walls[{i}]"
-        _check_box(path, w.min, w.max, dim)
+        _validate_wall_shape(case, path, w)
         for name in ("velocity", "amplitude"):
             _vector(f"{path}.{name}", getattr(w, name), dim)
         if w.amplitude and w.frequency <= 0:
             raise CaseError(f"{path}.frequency", "must be positive when amplitude is set")
         _validate_sliding(case, path, w)
         if w.type == "block":
-            _vector(f"{path}.normal", w.normal, dim, allow_empty=False)
+            _vector(f"{path}.normal", w.normal, dim)
             for a in range(dim):
                 if w.max[a] - w.min[a] < num.dp * (1 - 1e-9):
                     raise CaseError(path, f"is thinner than one particle spacing along axis {a}",
                                     "make the block wider or numerics.dp smaller")
-            if abs(math.hypot(*w.normal) - 1) > 1e-6:
+            if w.normal and abs(math.hypot(*w.normal) - 1) > 1e-6:
                 raise CaseError(f"{path}.normal", f"must be a unit vector, got {list(w.normal)}")
+            if w.surface_velocity and not w.normal:
+                raise CaseError(f"{path}.normal", "is needed with a surface_velocity (a surface slides along its "
+                                                  "face)", "give the unit normal of the sliding face")
         for side in w.open_sides:
             if side not in [s + "xyz"[a] for a in range(dim) for s in "+-"]:
                 raise CaseError(f"{path}.open_sides", f"unknown side {side!r}", "use e.g. '+y' or '-x'")
@@ -637,15 +758,67 @@ def _validate(case: Case) -> None:
                                               f"beyond the domain", f"move domain.{'min' if sign < 0 else 'max'} "
                                               f"along {'xyz'[a]} to {inner + sign * (thick + num.dp):.4g} or beyond")
     _validate_wall_overlaps(case)
+    validate_zones(case)
     _validate_wall_travel(case)
     _validate_periodic_lattice(case)
     _validate_grid(case)
     _validate_stability(case)
     _validate_hydrostatic(case)
     _validate_probes(case)
+    _validate_bodies(case)
     problem = _validation_problem(case)
     if problem:
         raise CaseError("case.validation", *problem)
+
+
+def _validate_wall_shape(case: Case, path: str, w: Wall) -> None:
+    """A box or a block is given by its corners; a disk by its centre and radius (and its length, in 3D)."""
+    dim, dp = case.dim, case.numerics.dp
+    if w.type != "disk":
+        for key, corner in (("min", "lower"), ("max", "upper")):
+            if not getattr(w, key):
+                raise CaseError(f"{path}.{key}", "missing", f"add '{key} = [...]' to [{path}]: the {w.type}'s "
+                                                            f"{corner} corner, m")
+        _check_box(path, w.min, w.max, dim)
+        for key in ("centre", "radius", "length"):
+            if changed_keys(w, (key,)):
+                raise CaseError(f"{path}.{key}", f"is for a disk, not a {w.type}", "remove it, or set type = 'disk'")
+        return
+    for key in ("min", "max"):
+        if getattr(w, key):
+            raise CaseError(f"{path}.{key}", "has no meaning for a disk", "its centre and radius place it: remove it")
+    if not w.centre:
+        raise CaseError(f"{path}.centre", "missing", f"add 'centre = [...]' to [{path}]: the disk's centre, m")
+    _vector(f"{path}.centre", w.centre, dim)
+    if w.radius < dp * (1 - 1e-9):
+        raise CaseError(f"{path}.radius", f"{w.radius:g} m is less than one particle spacing ({dp:g} m)",
+                        "give the disk's radius, at least dp")
+    if dim == 2 and w.length:
+        raise CaseError(f"{path}.length", "is for a 3D disk (a cylinder along z)", "remove it")
+    if dim == 3 and w.length < dp * (1 - 1e-9):
+        raise CaseError(f"{path}.length", f"{w.length:g} m is less than one particle spacing ({dp:g} m)",
+                        "give the cylinder's length along z")
+
+
+def _check_disk_lattice(case: Case, i: int, w: Wall, j: int, block: Block) -> None:
+    """Fluid may cover a disk, which takes the place of the fluid particles inside its radius: the disk's lattice
+    (centred on it; in 3D from the cylinder's lower end along z) must then be the block's, a whole number of
+    spacings apart, or particles of the two would nearly coincide."""
+    from psph.cases.disk import disk_covers
+
+    if not disk_covers(case, w, block):
+        return
+    dp = case.numerics.dp
+    anchor = tuple(w.centre[:2]) + ((disk_box(case, w)[0][2],) if case.dim == 3 else ())
+    for a in range(case.dim):
+        steps = (block.min[a] - anchor[a]) / dp
+        if abs(steps - round(steps)) > 1e-6:
+            what = "centre" if a < 2 else "lower end (centre - length / 2)"
+            raise CaseError(f"walls[{i}]", f"the disk's lattice is {abs(steps - round(steps)):.3g} spacings off that "
+                                           f"of fluid.blocks[{j}] along {'xyz'[a]}, which covers it: their particles "
+                                           f"would nearly coincide", f"place the disk's {what} a whole number of "
+                                                                     f"spacings from the block's min "
+                                                                     f"({block.min[a]:g} m)")
 
 
 def _validate_sliding(case: Case, path: str, w: Wall) -> None:
@@ -682,7 +855,7 @@ def _validate_wall_travel(case: Case) -> None:
     for i, w in enumerate(case.walls):
         if not w.moving:
             continue
-        lo, hi = box_wall_extent(case, w) if w.type == "box" else (w.min, w.max)
+        lo, hi = wall_extent(case, w)
         for a in range(case.dim):
             if case.periodic[a]:
                 continue
@@ -702,11 +875,17 @@ def surface_speed_bound(case: Case, w: Wall) -> float:
     farthest corner of its particles' extent from the axis (a bound)."""
     speed = math.sqrt(sum(x * x for x in w.surface_velocity))
     if w.surface_rotation:
-        lo, hi = box_wall_extent(case, w) if w.type == "box" else (w.min, w.max)
+        lo, hi = wall_extent(case, w)
         c = w.rotation_centre
         far = math.sqrt(sum(max(abs(lo[a] - c[a]), abs(hi[a] - c[a])) ** 2 for a in range(case.dim)))
         speed += abs(w.surface_rotation) * far
     return speed
+
+
+def validate_zones(case: Case) -> None:
+    from psph.zones.checks import check_zones
+
+    check_zones(case)
 
 
 def wall_layers_for(h: float, dp: float, layers: int) -> int:
@@ -736,6 +915,10 @@ def expected_max_speed(case: Case) -> float:
             speeds.append(2 * math.pi * w.frequency * math.sqrt(sum(x * x for x in w.amplitude)))
         if w.sliding:
             speeds.append(surface_speed_bound(case, w))
+    from psph.zones.checks import profile_peak
+
+    for z in case.inlets + case.outlets:
+        speeds.append(abs(z.speed) * profile_peak(case, z))
     return max(speeds)
 
 
@@ -853,12 +1036,16 @@ def inert_settings(case: Case) -> list[str]:
         if w.frequency and not w.amplitude:
             notes.append(f"walls[{i}].frequency = {w.frequency!r} has no effect without an amplitude "
                          f"(set walls[{i}].amplitude)")
-        if w.type == "block":
-            unused(f"walls[{i}]", w, "layers", "on a block wall", "a block's size sets its layers")
+        if w.type != "box":
+            unused(f"walls[{i}]", w, "layers", f"on a {w.type} wall", f"a {w.type}'s size sets its layers")
             if w.open_sides:
-                notes.append(f"walls[{i}].open_sides has no effect on a block wall (it applies to type = 'box')")
-        elif w.normal:
-            notes.append(f"walls[{i}].normal has no effect on a box wall (it applies to type = 'block')")
+                notes.append(f"walls[{i}].open_sides has no effect on a {w.type} wall (it applies to type = 'box')")
+        if w.type != "block" and w.normal:
+            notes.append(f"walls[{i}].normal has no effect on a {w.type} wall (it applies to type = 'block')")
+    for i, b in enumerate(case.bodies):
+        if not b.coefficients:
+            for key in ("drag_axis", "lift_axis"):
+                unused(f"bodies[{i}]", b, key, "without reference_speed", "the axes are those of C_D and C_L")
     return notes
 
 
@@ -939,6 +1126,62 @@ def _probe_point_in_domain(case: Case, path: str, x) -> None:
                                   f"{'xyz'[a]} ({lo[a]:g} .. {hi[a]:g} m)", "move it inside [domain]")
 
 
+# ---- bodies ([[bodies]]: psph.forces reduces the fluid's loads on them) -----------------------------------
+BODY_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def _validate_bodies(case: Case) -> None:
+    """Each body: a name of its own that walls name, a moment centre in the domain, and all the references its
+    coefficients need; each wall's body one of them."""
+    for i, w in enumerate(case.walls):
+        if w.body and w.body not in {b.name for b in case.bodies}:
+            near = difflib.get_close_matches(w.body, [b.name for b in case.bodies], n=1)
+            raise CaseError(f"walls[{i}].body", f"{w.body!r} is not a body of [[bodies]]",
+                            f"did you mean {near[0]!r}?" if near else f"add a [[bodies]] table with name = "
+                                                                      f"{w.body!r}, or drop the key")
+    named = {}
+    for i, b in enumerate(case.bodies):
+        path = f"bodies[{i}]"
+        if not BODY_NAME.fullmatch(b.name) or len(b.name) > 60:
+            raise CaseError(f"{path}.name", f"{b.name!r} is not a plain name", "it begins the body's time-series "
+                            "columns (NAME_fx, ...): use letters, digits and '_', starting with a letter")
+        if b.name.lower() in named:
+            raise CaseError(f"{path}.name", f"{b.name!r} is the name of bodies[{named[b.name.lower()]}] too",
+                            "give each body a name of its own")
+        named[b.name.lower()] = i
+        _vector(f"{path}.moment_centre", b.moment_centre, case.dim, allow_empty=False)
+        lo, hi = case.domain.min, case.domain.max
+        for a in range(case.dim):
+            if not lo[a] <= b.moment_centre[a] <= hi[a]:
+                raise CaseError(f"{path}.moment_centre", f"lies outside the domain along {'xyz'[a]} "
+                                                         f"({lo[a]:g} .. {hi[a]:g} m)", "move it inside [domain]")
+        _validate_body_references(case, path, b)
+        if not any(w.body == b.name for w in case.walls):
+            raise CaseError(path, f"no wall belongs to body {b.name!r}", f"set body = {b.name!r} on its walls, "
+                                                                         "or remove the body")
+
+
+def _validate_body_references(case: Case, path: str, b: Body) -> None:
+    """C = 2 F / (rho U^2 D) in 2D, 2 F / (rho U^2 A) in 3D: a speed and the size of the dimension, or none."""
+    size, other = ("reference_length", "reference_area") if case.dim == 2 else ("reference_area", "reference_length")
+    if getattr(b, other):
+        raise CaseError(f"{path}.{other}", f"is not a reference of a {case.dim}D case's coefficients",
+                        f"give {size} instead")
+    given = [k for k in (size, "reference_density") if getattr(b, k)]
+    if b.reference_speed and not getattr(b, size):
+        raise CaseError(f"{path}.{size}", "missing: the coefficients need it with reference_speed",
+                        f"add {size}, or drop reference_speed")
+    if given and not b.reference_speed:
+        raise CaseError(f"{path}.reference_speed", f"missing: the coefficients need it with {given[0]}",
+                        f"add reference_speed, or drop {' and '.join(given)}")
+    for key in ("drag_axis", "lift_axis"):
+        if "xyz".index(getattr(b, key)) >= case.dim:
+            raise CaseError(f"{path}.{key}", f"{getattr(b, key)!r} is not an axis of a {case.dim}D case",
+                            "use 'x' or 'y'")
+    if b.drag_axis == b.lift_axis:
+        raise CaseError(f"{path}.lift_axis", f"is the drag axis too ({b.drag_axis!r})", "give two different axes")
+
+
 def parse_case(doc: dict):
     """Validate a TOML document (already parsed) into a Case, or a SolidCase when it has a structure section
     ([solid], [membrane] or [wing]) and no [fluid]."""
@@ -957,7 +1200,7 @@ def parse_case(doc: dict):
         if name not in doc:
             raise CaseError(f"[{name}]", "missing section", f"add a [{name}] table")
         parts[name] = _build(cls, doc[name], name)
-    for name, cls in LISTS.items():   # [[walls]], [[probes]]
+    for name, cls in LISTS.items():   # [[walls]], [[probes]], [[inlets]], [[outlets]], [[bodies]]
         tables = doc.get(name, [])
         if not isinstance(tables, list):
             raise CaseError(name, f"expected [[{name}]] tables")

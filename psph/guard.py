@@ -69,7 +69,7 @@ class StabilityGuard:
         outside = np.any(((pos < self.lo) | (pos > self.hi)) & ~self.periodic, axis=1)
         if outside.any():
             i = int(np.flatnonzero(outside)[0])
-            return (f"particle {int(gid[i])} ({'fluid' if ps['kind'][i] == 0 else 'wall'}) left the domain at "
+            return (f"particle {int(gid[i])} ({Kind(int(ps['kind'][i])).name.lower()}) left the domain at "
                     f"{np.round(pos[i], 6).tolist()} (likely cause: a leaking or missing wall, or a domain too "
                     f"small; check [[walls]] and [domain])")
         return ""

@@ -82,10 +82,11 @@ def _fluid_maxima(acc, signal, kind):
 
 @njit(inline="always", cache=True)
 def _store_density(rho, i, v, kind, dbc, rho0):
-    """Fluid takes the new density v; DBC walls too, but never below rho0 (a wall does not pull)."""
+    """Fluid takes the new density v; DBC walls too, but never below rho0 (a wall does not pull). Buffer particles
+    keep theirs: their zone sets it (psph.zones)."""
     if kind[i] == Kind.FLUID:
         rho[i] = v
-    elif dbc:
+    elif dbc and kind[i] == Kind.WALL:
         rho[i] = rho0 if v < rho0 else v  # a NaN stays NaN, for the guard
 
 
@@ -125,6 +126,9 @@ class Integrator:
         self.surface = case.numerics.shifting_surface or (case.dim - 0.5)
         self.mach = expected_max_speed(case) / case.numerics.sound_speed
         self.pairs = 0
+        # the fluid's forces on the bodies' particles from the evaluation whose accelerations moved the fluid over
+        # the last step (symplectic: the second, at t + dt/2; Verlet: its one); None before a step or without bodies
+        self.last_body_forces = None
 
     # ---- time step --------------------------------------------------------------------------
     def time_step(self, ps: ParticleSet, rates: Rates) -> float:
@@ -148,6 +152,10 @@ class Integrator:
         m = g > 0
         ps["pos"][m] = ps["pos_ref"][m] + disp[g[m]]
         ps["vel"][m] = vel[g[m]]
+
+    def _keep_body_forces(self, rates, t):
+        if rates.body is not None:
+            self.last_body_forces = rates.body.at(t)
 
     def _update_tau(self, ps, rates):
         if rates.tau is not None:
@@ -178,6 +186,7 @@ class Integrator:
         # half a step on, the owned particles keep the order of the first evaluation (its locality will
         # do); the kernels see the canonical merged order all the same. Without ghosts this still sorts.
         rates = self.rhs.evaluate(ps, reorder=False)  # may reorder ps, saved fields included
+        self._keep_body_forces(rates, t + half)
         self._update_tau(ps, rates)
         _density_corrector(ps["rho"], ps["rho_n"], rates.drho, dt, ps["kind"], self.dbc, self.rho0)
         _corrector(ps["vel"], ps["pos"], ps["vel_n"], ps["pos_n"], rates.acc, dt)
@@ -186,11 +195,14 @@ class Integrator:
         for k in ("pos_n", "vel_n", "rho_n"):
             del ps.fields[k]
         self._move_walls(ps, t + dt)
+        if self.rhs.zones:
+            self.rhs.zones.update(ps, t + dt)
         self.dec.migrate(ps)
         return dt
 
     def _verlet(self, ps: ParticleSet, t: float, step_index: int) -> float:
         rates = self.rhs.evaluate(ps)
+        self._keep_body_forces(rates, t)
         self._update_tau(ps, rates)
         dt = self.time_step(ps, rates)
         fl = ps["kind"] == Kind.FLUID

@@ -97,7 +97,8 @@ def rows_of(a: np.ndarray) -> np.ndarray:
 # Fields: pos, vel (n, dim); rho, mass; kind (int8, psph.kinds.Kind); gid (int64, global id fixed for
 # the run). Where a case needs them: group (int16 wall motion group, 0 fixed) and pos_ref (wall position
 # at t = 0) for moving walls; offset (mDBC ghost node = pos + offset); tau (SPS); vel_prev, rho_prev
-# (Verlet); velv (mDBC no-slip viscous velocity); slide (a sliding wall surface's velocity, the particles at rest).
+# (Verlet); velv (mDBC no-slip viscous velocity); slide (a sliding wall surface's velocity, the particles at rest);
+# body (int16: k + 1 on the walls of case.bodies[k], 0 elsewhere).
 
 
 class ParticleSet:

@@ -21,9 +21,11 @@ from psph.config import Case
 from psph.decomposition import Decomposition
 from psph.diagnostics import pair_counts
 from psph.errors import CaseError, CheckpointError, SimulationDiverged
+from psph.forces import BodyForces
 from psph.guard import StabilityGuard
 from psph.integrate import Integrator
 from psph.io import hdf5, paraview
+from psph.io.body_columns import LoadLog, body_columns, body_row
 from psph.io.layout import CHECKPOINT, LAST_GOOD, PICTURES
 from psph.io.pictures import RunPictures
 from psph.io.summary import hms, remaining_seconds, write_summary
@@ -35,13 +37,14 @@ from psph.probes import make_probes
 from psph.validation.observers import make_observer
 
 BASE_COLUMNS = ("step", "time", "dt", "kinetic_energy", "mass", "max_speed", "rho_min", "rho_max")
+ZONE_COLUMNS = ("n_particles", "n_fluid")   # with open boundaries, which change them
 # fields a checkpoint must hold beyond the always-present ones, by feature
 OPTIONAL_STATE = ("tau", "vel_prev", "rho_prev", "velv")
 REBALANCE_EVERY = 50  # steps between imbalance checks
 WARMUP_STEPS = 2      # the first steps load the compiled kernels: the ETA goes by the rate after them
 # fields a step leaves as they are (it may reorder or migrate them, so they are matched by id); not pos_ref,
 # which the periodic wrap shifts with the position
-STEADY_FIELDS = ("mass", "kind", "group", "offset", "slide")
+STEADY_FIELDS = ("mass", "kind", "group", "offset", "slide", "body")
 
 
 class Simulation:
@@ -67,8 +70,11 @@ class Simulation:
             self.ps = self._own_part(build_particles(case))
             self._add_state_fields()
         self.n_total = int(self.dec.sum(len(self.ps)))
+        self.n_range = [self.n_total, self.n_total, self.n_total]   # at the start, the fewest, the most
         self.rhs = FluidRHS(case, self.dec)
         self.integrator = Integrator(case, self.rhs, self.dec)
+        self.body_forces = BodyForces(case, self.dec) if case.bodies else None   # what a coupled body calls
+        self.load_log = LoadLog(case)
         self.guard = StabilityGuard(case, self.dec)
         self.guard.dt_first = self._dt_first   # the run's first step, which the dt-collapse test measures from
         if restart is not None:
@@ -116,7 +122,8 @@ class Simulation:
                             "restart with the case the checkpoint was written with")
         self.ps = expected   # the fields a fresh start of this case would hold, to check the file against
         self._add_state_fields()
-        unused = hdf5.check_against(path, fields, expected.fields, constant=STEADY_FIELDS)
+        unused = hdf5.check_against(path, fields, expected.fields, constant=STEADY_FIELDS,
+                                    open_boundaries=bool(self.case.inlets or self.case.outlets))
         if unused:
             self.notes.append(f"checkpoint {path}: dataset(s) {', '.join(unused)} not used by this case, ignored")
         if _version(attrs.get("psph_version", "")) > _version(__version__):
@@ -158,7 +165,8 @@ class Simulation:
         for folder in (self.out, self.out / "snapshots"):
             for name in hdf5.remove_partial_writes(folder):
                 self.say(f"removed {name}, a file a killed run left half-written")
-        cols = BASE_COLUMNS + tuple(c for c in self.observer.columns if c not in BASE_COLUMNS)
+        cols = BASE_COLUMNS + (ZONE_COLUMNS if self.rhs.zones else ())
+        cols += tuple(c for c in self.observer.columns if c not in cols) + body_columns(self.case)
         if append:
             self._resume_series(cols)
         self.series = TimeSeries(self.out / "timeseries.csv", cols, append=append)
@@ -167,7 +175,9 @@ class Simulation:
 
     def _resume_series(self, cols):
         """After a restart: keep the earlier run's rows up to the checkpoint, and give them to the observer."""
-        self.observer.resume(keep_rows_through(self.out / "timeseries.csv", self.step_index, cols))
+        rows = keep_rows_through(self.out / "timeseries.csv", self.step_index, cols)
+        self.observer.resume(rows)
+        self.load_log.resume(rows)
 
     def say(self, text: str):
         if self.root:
@@ -189,7 +199,20 @@ class Simulation:
             "rho_min": float(dec.min(float(rho.min()) if len(rho) else math.inf)),
             "rho_max": float(dec.max(float(rho.max()) if len(rho) else -math.inf)),
         }
+        if self.rhs.zones:
+            row.update(n_particles=self.n_total, n_fluid=int(dec.sum(int(fl.sum()))))
         row.update(self.observer.observe(self.t, ps.fields, dec))
+        row.update(self._body_row())
+        return row
+
+    def _body_row(self) -> dict:
+        """The bodies' loads over the last step (collective); none before the first step."""
+        loads = self.body_forces.reduce(self.integrator.last_body_forces) if self.body_forces else None
+        if loads is None:
+            return {}
+        row = body_row(loads)
+        self.load_log.add(row, self.t)
+        self.observer.loads(self.t, row)
         return row
 
     def write_snapshot(self):
@@ -264,6 +287,8 @@ class Simulation:
                 dt = self.integrator.step(self.ps, self.t, self.step_index)
                 self.t += dt
                 self.step_index += 1
+                if self.rhs.zones:
+                    self._count_particles()
                 self.guard.check(self.ps, self.step_index, self.t, dt)
                 if self.step_index - start_step > 1:  # the first step also loads the cached kernels
                     steady.append(time.perf_counter() - step_t0)
@@ -319,6 +344,20 @@ class Simulation:
                          f"({summary['particle_steps_per_second']:.3g} particle-steps/s); output in {self.out}")
         return summary
 
+    def _count_particles(self):
+        """The particle count, which open boundaries change."""
+        self.n_total = int(self.dec.sum(len(self.ps)))
+        self.n_range[1] = min(self.n_range[1], self.n_total)
+        self.n_range[2] = max(self.n_range[2], self.n_total)
+
+    def _zone_summary(self) -> dict:
+        """What the open boundaries made and deleted in this run (since its start or restart)."""
+        c = self.rhs.zones.counts
+        created, deleted, backflow = (int(x) for x in self.dec.sum(np.array([c.created, c.deleted, c.backflow])))
+        start, fewest, most = self.n_range
+        return {"particles_created": created, "particles_deleted": deleted, "backflow_deleted": backflow,
+                "n_start": start, "n_end": self.n_total, "n_min": fewest, "n_max": most}
+
     def _loop_signals(self, since_checkpoint: float) -> tuple[bool, bool]:
         """(stop, checkpoint now), the same on every rank: a signal on any rank stops them all, and rank 0's
         clock decides the wall-time checkpoints (each rank's own clock could split them over a collective)."""
@@ -339,11 +378,12 @@ class Simulation:
         """The state before a step, for a checkpoint should the step diverge. Only the fields a step changes
         are copied; the others (STEADY_FIELDS: mass, kind, wall groups, mDBC offsets, sliding velocities) are
         taken by id from the state after the step when needed."""
-        return self._counters(), {k: v.copy() for k, v in self.ps.fields.items() if k not in STEADY_FIELDS}
+        steady = () if self.rhs.zones else STEADY_FIELDS   # particles come and go: nothing to match by id
+        return self._counters(), {k: v.copy() for k, v in self.ps.fields.items() if k not in steady}
 
     def _write_last_good(self, last_good):
         counters, saved = last_good
-        steady = {k: v for k, v in self.ps.fields.items() if k in STEADY_FIELDS}
+        steady = {k: v for k, v in self.ps.fields.items() if k in STEADY_FIELDS and k not in saved}
         steady["gid"] = self.ps["gid"]
         g_saved, g_steady = self.dec.gather(saved), self.dec.gather(steady)
         if self.root:
@@ -436,7 +476,9 @@ class Simulation:
             "phase_seconds": self._phases(wall),
             "halo_fraction": self.dec.ghost_ratio_sum / max(self.dec.halos, 1),
             "rebalances": self.dec.rebalances,
+            **({"open_boundaries": self._zone_summary()} if self.rhs.zones else {}),
             "status": status, "message": message, "metrics": metrics,
+            **({"bodies": self.load_log.summary()} if self.case.bodies else {}),
             "psph_version": __version__, "python": sys.version.split()[0],
         }
 
@@ -448,6 +490,9 @@ def make_decomposition(case: Case, comm) -> Decomposition:
     reach = 2 * h * 1.1
     if case.numerics.boundary == "mdbc" and case.walls:
         reach += 2 * (max(wall_layers(case, w) for w in case.walls) + 1) * case.numerics.dp
+    zones = case.inlets + case.outlets
+    if zones:   # a buffer particle's ghost node lies up to twice its zone's thickness inside the fluid
+        reach += 2 * max(z.max[z.axis] - z.min[z.axis] for z in zones) + case.numerics.dp
     grid = neighbour_grid(case)
     return Decomposition(comm, case.domain.min, case.domain.max, case.periodic, reach,
                          axis=case.domain.slab_axis, cell=grid.cell, origin=grid.origin)

@@ -6,8 +6,10 @@ import math
 
 import numpy as np
 
-from psph.config import Case, Wall, box_wall_extent, wall_layers_for
+from psph.cases.disk import DiskLattice, disk_covers, disk_lattice, disk_surface
+from psph.config import Block, Case, Wall, box_wall_extent, disk_box, wall_layers_for
 from psph.kinds import KIND_DTYPE, Kind
+from psph.zones.geometry import build_order, imposed_velocity, zone_geometries
 from psph.particles import ParticleSet
 from psph.physics.eos import density_from_pressure
 from psph.validation.references import LATTICE_PHASE, taylor_green_pressure, taylor_green_velocity
@@ -42,7 +44,12 @@ def count_particles(case: Case) -> int:
     """The number of particles build_particles makes, counted from the lattice without building it (for the
     memory check before a build)."""
     dp = case.numerics.dp
-    total = sum(math.prod(_points_along(b.min[a], b.max[a], dp) for a in range(case.dim)) for b in case.fluid.blocks)
+    def points(lo, hi):
+        return math.prod(_points_along(lo[a], hi[a], dp) for a in range(case.dim))
+
+    total = sum(points(b.min, b.max) for b in case.fluid.blocks) + sum(points(g.lo, g.hi) for g in zone_geometries(case))
+    total -= sum(d.covered_count(b.min, _shape(b.min, b.max, dp)) for b in case.fluid.blocks
+                 for d in _disks_covering(case, b))
     return total + sum(count_wall_particles(case, w) for w in case.walls)
 
 
@@ -51,6 +58,8 @@ def count_wall_particles(case: Case, w: Wall) -> int:
     dp = case.numerics.dp
     if w.type == "block":
         return math.prod(_points_along(w.min[a], w.max[a], dp) for a in range(case.dim))
+    if w.type == "disk":
+        return _disk(case, w).count
     lo, hi, ext_lo, ext_hi = _box_extent(case, w)
     outer, inner = 1, 1
     for a in range(case.dim):
@@ -74,12 +83,70 @@ def box_wall(case: Case, wall: Wall):
 
 
 def block_wall(case: Case, wall: Wall):
-    """A slab of wall particles whose fluid-facing face has the given normal."""
-    pts = lattice(np.array(wall.min, float), np.array(wall.max, float), case.numerics.dp)
+    """A slab of wall particles whose fluid-facing face has the given normal; without one, a block standing
+    free in the fluid, each particle mirrored across its nearest face."""
+    lo, hi = np.array(wall.min, float), np.array(wall.max, float)
+    pts = lattice(lo, hi, case.numerics.dp)
+    if not wall.normal:
+        return pts, _mirror(case, wall, *_nearest_face(pts, lo, hi))
     normal = np.array(wall.normal, float)
     face = sum(max(n * lo, n * hi) for n, lo, hi in zip(normal, wall.min, wall.max))
     depth = face - pts @ normal
     return pts, 2.0 * depth[:, None] * normal[None, :]
+
+
+def _nearest_face(pts: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(depth, outward unit normal) of the box face [lo, hi] nearest each point inside it (ties: the first of
+    -x, +x, -y, +y, -z, +z, the depths compared to 1e-9 of the box so that mirrored points choose alike)."""
+    depths = np.concatenate([pts - lo, hi - pts], axis=1)[:, np.ravel([[a, a + pts.shape[1]]
+                                                                      for a in range(pts.shape[1])])]
+    face = np.argmin(np.round(depths / (1e-9 * np.max(hi - lo))), axis=1)
+    normal = np.zeros_like(pts)
+    normal[np.arange(len(pts)), face // 2] = np.where(face % 2, 1.0, -1.0)
+    return depths[np.arange(len(pts)), face], normal
+
+
+def disk_wall(case: Case, wall: Wall):
+    """A filled disk (3D: a cylinder along z); mDBC offsets: the mirror across the circle,
+    x + 2 (r - |x - c|) (x - c) / |x - c|."""
+    pts = _disk(case, wall).points()
+    return pts, _mirror(case, wall, *disk_surface(case, wall, pts))
+
+
+def _mirror(case: Case, wall: Wall, depth: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """mDBC offsets 2 depth n to the mirror image across the surface. A particle deeper than the wall's layers
+    (a support at least) has no fluid in reach: its ghost node is itself, which gives it rho0 and keeps every
+    ghost node within the halo's reach."""
+    thick = wall_layers(case, wall) * case.numerics.dp
+    return np.where((depth <= thick)[:, None], 2.0 * depth[:, None] * normal, 0.0)
+
+
+def _disk(case: Case, wall: Wall) -> DiskLattice:
+    lo, hi = disk_box(case, wall)
+    n_z = _points_along(lo[2], hi[2], case.numerics.dp) if case.dim == 3 else 1
+    return disk_lattice(case, wall, n_z)
+
+
+def _shape(lo, hi, dp) -> tuple:
+    """Points per axis of the lattice filling [lo, hi)."""
+    return tuple(_points_along(lo[a], hi[a], dp) for a in range(len(lo)))
+
+
+def _disks_covering(case: Case, block: Block) -> list[DiskLattice]:
+    return [_disk(case, w) for w in case.walls if w.type == "disk" and disk_covers(case, w, block)]
+
+
+def fluid_lattice(case: Case, block: Block) -> np.ndarray:
+    """A fluid block's lattice points, less those of disk walls it covers (the disks take their places)."""
+    dp = case.numerics.dp
+    pts = lattice(block.min, block.max, dp)
+    keep = np.ones(len(pts), bool)
+    for d in _disks_covering(case, block):
+        keep &= ~d.covered(block.min, _shape(block.min, block.max, dp))
+    return pts[keep]
+
+
+WALL_BUILDERS = {"box": box_wall, "block": block_wall, "disk": disk_wall}
 
 
 def _hydrostatic_pressure(case: Case, pos: np.ndarray, fluid_pos: np.ndarray) -> np.ndarray:
@@ -127,12 +194,13 @@ def taylor_green_field(case: Case, pos: np.ndarray):
 
 
 def build_particles(case: Case) -> ParticleSet:
-    """All particles of a case at t = 0, with global ids in build order (fluid blocks, then walls)."""
+    """All particles of a case at t = 0, with global ids in build order: fluid blocks, walls, outlet buffers, then
+    inlet buffers (the last ids: psph.zones.runtime numbers the particles inlets make after them)."""
     dim, dp, rho0 = case.dim, case.numerics.dp, case.fluid.rho0
     num = case.numerics
     pos, vel, kind, group, offset = [], [], [], [], []
     for b in case.fluid.blocks:
-        pts = lattice(b.min, b.max, dp)
+        pts = fluid_lattice(case, b)
         pos.append(pts)
         vel.append(np.tile(np.array(b.velocity or (0.0,) * dim, float), (len(pts), 1)))
         kind.append(np.full(len(pts), Kind.FLUID, KIND_DTYPE))
@@ -140,8 +208,10 @@ def build_particles(case: Case) -> ParticleSet:
         offset.append(np.zeros_like(pts))
     _, group_vel = wall_motion(case, 0.0)
     slide = [np.zeros_like(p) for p in pos]
+    wall_rows = []   # each wall's first row and particle count
     for i, w in enumerate(case.walls):
-        pts, off = box_wall(case, w) if w.type == "box" else block_wall(case, w)
+        pts, off = WALL_BUILDERS[w.type](case, w)
+        wall_rows.append((sum(len(q) for q in pos), len(pts)))
         g = i + 1 if w.moving else 0
         pos.append(pts)
         vel.append(np.tile(group_vel[g], (len(pts), 1)))
@@ -149,6 +219,14 @@ def build_particles(case: Case) -> ParticleSet:
         kind.append(np.full(len(pts), Kind.WALL, KIND_DTYPE))
         group.append(np.full(len(pts), g, np.int16))
         offset.append(off)
+    for g in build_order(zone_geometries(case)):   # outlets, then inlets: the inlets' ids come last
+        pts = lattice(g.lo, g.hi, dp)
+        pos.append(pts)
+        vel.append(imposed_velocity(case, g, pts, 0.0) if g.zone.velocity != "extrapolated" else np.zeros_like(pts))
+        slide.append(np.zeros_like(pts))
+        kind.append(np.full(len(pts), g.kind, KIND_DTYPE))
+        group.append(np.zeros(len(pts), np.int16))
+        offset.append(np.zeros_like(pts))
     pos = np.concatenate(pos)
     kind = np.concatenate(kind)
     vel = np.concatenate(vel)
@@ -174,7 +252,18 @@ def build_particles(case: Case) -> ParticleSet:
         fields["slide"] = np.concatenate(slide)
     if num.boundary == "mdbc" and case.walls:
         fields["offset"] = np.concatenate(offset)
+    if case.bodies:
+        fields["body"] = body_numbers(case, n, wall_rows)
     return ParticleSet(fields)
+
+
+def body_numbers(case: Case, n: int, wall_rows) -> np.ndarray:
+    """Each particle's body: k + 1 on the walls of case.bodies[k], 0 elsewhere."""
+    number = {b.name: k + 1 for k, b in enumerate(case.bodies)}
+    body = np.zeros(n, np.int16)
+    for (first, count), w in zip(wall_rows, case.walls):
+        body[first:first + count] = number.get(w.body, 0)
+    return body
 
 
 def wall_motion(case: Case, t: float):

@@ -6,8 +6,8 @@ field, one row per particle, rows ordered by global id `id`:
   2 inlet buffer, 3 outlet buffer).
 Snapshots keep them in the group `particles`, with pressure (Pa) added. Checkpoints keep them in the group
 `state`, with every other field of the run state (wall reference positions, mDBC offsets, SPS stresses,
-Verlet history), plus the attributes `case_toml`, `next_output`, `next_series`, `snap_index` and `pvd`, so
-that a restart continues bit for bit.
+Verlet history, body numbers), plus the attributes `case_toml`, `next_output`, `next_series`, `snap_index`
+and `pvd`, so that a restart continues bit for bit.
 Files are written to a temporary name and renamed, so a crash never leaves a half-written file.
 """
 
@@ -211,15 +211,12 @@ def _check_fields(path, fields: dict, dim: int) -> None:
                               f"(corrupt checkpoint; use an earlier one)")
 
 
-def check_against(path, fields: dict, expected: dict, constant=()) -> list[str]:
+def check_against(path, fields: dict, expected: dict, constant=(), open_boundaries: bool = False) -> list[str]:
     """The checkpoint holds the particles and fields the case builds: the same ids, every field the case
     needs with the same columns, and the `constant` fields (those no step changes: masses, kinds, ...) equal,
-    particle by particle, to the case's. Returns the fields the case does not use."""
-    if len(fields["gid"]) != len(expected["gid"]) or not np.array_equal(np.sort(fields["gid"]),
-                                                                       np.sort(expected["gid"])):
-        raise CheckpointError(f"checkpoint {path} holds {len(fields['gid'])} particles, the case builds "
-                              f"{len(expected['gid'])} (with other ids): restart with the case (and --dp, --set) "
-                              "the checkpoint was written with")
+    particle by particle, to the case's. With `open_boundaries` the fluid and buffer particles come and go: the
+    walls must be the case's, and every other particle fluid or buffer with the fluid's mass. Returns the fields
+    the case does not use."""
     for name, v in expected.items():
         if name not in fields:
             raise CheckpointError(f"checkpoint {path} has no dataset '{name}', which the case needs: restart "
@@ -227,6 +224,13 @@ def check_against(path, fields: dict, expected: dict, constant=()) -> list[str]:
         if fields[name].shape[1:] != v.shape[1:]:
             raise CheckpointError(f"checkpoint {path}: dataset '{name}' has {fields[name].shape[1:]} columns, the "
                                   f"case needs {v.shape[1:]}: restart with the case the checkpoint was written with")
+    if open_boundaries:
+        fields, expected = _walls_and_the_rest(path, fields, expected)
+    if len(fields["gid"]) != len(expected["gid"]) or not np.array_equal(np.sort(fields["gid"]),
+                                                                       np.sort(expected["gid"])):
+        raise CheckpointError(f"checkpoint {path} holds {len(fields['gid'])} particles, the case builds "
+                              f"{len(expected['gid'])} (with other ids): restart with the case (and --dp, --set) "
+                              "the checkpoint was written with")
     mine, theirs = np.argsort(fields["gid"]), np.argsort(expected["gid"])
     for name in constant:
         if name in expected and not np.array_equal(fields[name][mine], expected[name][theirs]):
@@ -234,6 +238,21 @@ def check_against(path, fields: dict, expected: dict, constant=()) -> list[str]:
                                   f"(another density, spacing or wall set?): restart with the case (and --dp, --set) "
                                   f"the checkpoint was written with")
     return sorted(k for k in fields if k not in expected)
+
+
+def _walls_and_the_rest(path, fields, expected):
+    """With open boundaries: the walls of both (to be matched particle by particle), after checking the others."""
+    wall_c, wall_e = fields["kind"] == Kind.WALL, expected["kind"] == Kind.WALL
+    rest = ~wall_c
+    mass = expected["mass"][~wall_e]
+    if rest.any() and len(mass) and not (fields["mass"][rest] == mass[0]).all():
+        raise CheckpointError(f"checkpoint {path}: its fluid particles' masses differ from those the case builds "
+                              f"(another density or spacing?): restart with the case (and --dp, --set) the "
+                              f"checkpoint was written with")
+    if np.isin(fields["gid"][rest], expected["gid"][wall_e]).any():
+        raise CheckpointError(f"checkpoint {path}: a fluid particle has the id of one of the case's wall particles: "
+                              f"restart with the case the checkpoint was written with")
+    return ({k: v[wall_c] for k, v in fields.items()}, {k: v[wall_e] for k, v in expected.items()})
 
 
 def ordered_by_id(fields: dict) -> dict:

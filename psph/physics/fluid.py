@@ -13,7 +13,8 @@ For particle i, with x_ij = x_i - x_j, v_ij = v_i - v_j, grad_i W_ij = F_ij x_ij
               + sum_j m_j 4 nu (x_ij . grad W) / ((rho_i + rho_j)(r^2 + eta^2)) v_ij     (Lo & Shao 2002)
               - sum_j m_j Pi_ij grad W, Pi_ij = -alpha cbar mu_ij / rhobar if v_ij . x_ij < 0 (Monaghan 1992)
               + sum_j m_j (tau_i / rho_i^2 + tau_j / rho_j^2) . grad W     (SPS, Dalrymple & Rogers 2006)
-Boundary particles (DBC) get only the continuity term from fluid neighbours.
+Boundary particles (DBC) get only the continuity term from fluid neighbours. Inlet and outlet buffer particles
+are fluid to their neighbours; their own rates are not computed (psph.zones sets their state).
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ class Switches:
     shifting: bool
     dbc_walls: bool = True  # wall densities from continuity (DBC); False under mDBC, which sets them itself
     float32: bool = False  # each pair's terms, and each lane's partial sums, in float32
+    open_boundaries: bool = False  # inlet/outlet buffer particles: fluid neighbours, their own rates not computed
 
     @property
     def float_type(self):
@@ -87,6 +89,20 @@ def pair_offset(X, j, x0, y0, z0, three):
     dy = y0 - X[1, j]
     dz = z0 - X[2, j] if three else z0
     return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@njit(inline="always", cache=True)
+def is_buffer(k):
+    return (k == Kind.INLET) | (k == Kind.OUTLET)
+
+
+@njit(inline="always", cache=True)
+def fluid_like(k, buffers):
+    """Fluid to a neighbour: fluid particles, and buffer particles where the scene has open boundaries
+    (`buffers` a compile-time constant: without them the test is the fluid test alone)."""
+    if buffers:
+        return (k == Kind.FLUID) | is_buffer(k)
+    return k == Kind.FLUID
 
 
 @intrinsic
@@ -201,6 +217,7 @@ def _pad_to_lanes(kernel, float_type, always: bool):
 def rates_kernel(sw: Switches):
     dim, kern, visc, sps, diff, shift = sw.dim, sw.kernel, sw.viscosity, sw.sps, sw.diffusion, sw.shifting
     dbc = sw.dbc_walls
+    buffers = sw.open_boundaries
     three = dim == 3
     F = sw.float_type  # every constant of a pair term takes the kernel's float type
     # float32 sums each lane's candidates in that lane (vectorised) and then the lanes in order; float64
@@ -248,7 +265,7 @@ def rates_kernel(sw: Switches):
             for l in range(LANES):
                 lane[Q_ID, l] = F(l)  # lane numbers as floats: the lane masks compare floats (see lane_window)
             for i in range(chunk * CHUNK, min(n, (chunk + 1) * CHUNK)):
-                if not active[i] or (not dbc and kind[i] != Kind.FLUID):
+                if not active[i] or (not dbc and kind[i] != Kind.FLUID) or (buffers and is_buffer(kind[i])):
                     continue
                 o = dest[i]
                 for a in range(dim):
@@ -272,7 +289,7 @@ def rates_kernel(sw: Switches):
                                 j = j0 + l
                                 dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
                                 in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
-                                keep = in_row & (r2 < s2) & (kind[j] == Kind.FLUID)
+                                keep = in_row & (r2 < s2) & fluid_like(kind[j], buffers)
                                 any_keep |= keep
                                 f = (kernel_f32(kern, np.sqrt(r2) * inv_h, a_d, h) if per_lane
                                      else kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h))
@@ -335,7 +352,7 @@ def rates_kernel(sw: Switches):
                             cdr = m_j * f * vdx
                             inv_r2e = one / (r2 + eta2)
                             mu = h * vdx * inv_r2e
-                            fluid_j = kind[j] == Kind.FLUID
+                            fluid_j = fluid_like(kind[j], buffers)
                             if diff != DIFF_NONE:
                                 drho_ji = rho_j - rho_i
                                 if diff == DIFF_FOURTAKAS:

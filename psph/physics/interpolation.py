@@ -23,8 +23,7 @@ from numba import njit, prange
 
 from psph.kernels import kernel_f, kernel_w
 from psph.neighbours import MAX_ROWS, neighbour_rows
-from psph.kinds import Kind
-from psph.physics.fluid import P_AD, P_H
+from psph.physics.fluid import P_AD, P_H, fluid_like
 
 DET_MIN = 1e-3  # relative determinant below which the corrected interpolation is not trusted
 # the columns a point_sampler writes per point, in this order, before the interpolated rows of its `fields`
@@ -92,14 +91,14 @@ def add_to_fit(matq, basis, weight):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def fluid_moments(dim, n_fields, kern, quadratic, x0, X, fields, rho, mass, kind, origin, cell, ncell, cell_start,
-                  h, a_d, mat, rhs, matq, rhsq):
+def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, mass, kind, origin, cell, ncell,
+                  cell_start, h, a_d, mat, rhs, matq, rhsq):
     """Add the fluid particles within 2h of x0 to A (mat, (dim + 1)^2) and the right-hand sides rhs: column 0 the
     masses (for the density), column 1 + c the volume-weighted row fields[c] (of n_fields rows (k, n) of the
-    merged arrays; X (dim, n)). With `quadratic`, also the weighted least-squares quadratic fit (weights
+    merged arrays; X (dim, n)); with `buffers`, inlet and outlet buffer particles count as fluid. With `quadratic`, also the weighted least-squares quadratic fit (weights
     V_j W_0j) of the first rhsq.shape[1] rows of `fields` to matq (quadratic_terms(dim) square) and rhsq.
 
-    dim, n_fields, kern (the kernel) and quadratic are meant to be constants of the calling kernel (a closure's
+    dim, n_fields, kern (the kernel), quadratic and buffers are meant to be constants of the calling kernel (a closure's
     variables): inlined, this function's branches then fold and its loops unroll. (Returning a closure of them
     instead would keep numba from caching the kernels that call it.)"""
     n_q = matq.shape[0]
@@ -111,7 +110,7 @@ def fluid_moments(dim, n_fields, kern, quadratic, x0, X, fields, rho, mass, kind
     n_rows = neighbour_rows(x0, origin, cell, ncell, support, cell_start, rows)
     for k in range(n_rows):
         for j in range(rows[k, 0], rows[k, 1]):
-            if kind[j] != Kind.FLUID:
+            if not fluid_like(kind[j], buffers):
                 continue
             r2 = 0.0
             for a in range(dim):
@@ -174,7 +173,7 @@ def point_sampler(dim: int, n_fields: int, kern: int):
             mat = np.zeros((dim + 1, dim + 1))
             rhs = np.zeros((dim + 1, n_fields + 1))
             no_fit = np.zeros((1, 1))
-            fluid_moments(dim, n_fields, kern, False, x0, X, fields, rho, mass, kind, origin, cell, ncell,
+            fluid_moments(dim, n_fields, kern, False, False, x0, X, fields, rho, mass, kind, origin, cell, ncell,
                           cell_start, h, a_d, mat, rhs, no_fit, no_fit)
             shepard = mat[0, 0]
             out[i, COLOUR] = shepard

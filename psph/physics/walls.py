@@ -115,8 +115,9 @@ def _no_deeper_suction(rho_b, rho_g, rho_p0):
 
 
 @functools.lru_cache(maxsize=None)
-def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False):
-    """The wall-state kernel; `quadratic`: the quadratic no-slip rule (module docstring), else the mirror."""
+def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buffers: bool = False):
+    """The wall-state kernel; `quadratic`: the quadratic no-slip rule (module docstring), else the mirror;
+    `buffers`: inlet and outlet buffer particles are fluid to the ghost nodes (a wall beside a zone)."""
     quadratic = quadratic and no_slip
     n_q = quadratic_terms(dim) if quadratic else 1
     det_q_min = QUAD_DET_REL * _full_support_determinant(dim, n_q, kern, 24) if quadratic else 0.0
@@ -141,7 +142,7 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False):
             rhs = np.zeros((dim + 1, dim + 1))
             matq = np.zeros((n_q, n_q))  # the quadratic fit (unused by the mirror)
             rhsq = np.zeros((n_q, dim))
-            fluid_moments(dim, dim, kern, quadratic, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
+            fluid_moments(dim, dim, kern, quadratic, buffers, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
                           h, a_d, mat, rhs, matq, rhsq)   # the fields: the velocities
             shepard = mat[0, 0]
             if shepard <= 0.0:

@@ -110,6 +110,9 @@ class Observer:
     def _row(self, t, fields, reduce) -> dict[str, float]:
         return {}
 
+    def loads(self, t: float, row: dict) -> None:
+        """The bodies' loads of a time-series row (psph.io.body_columns names them), on every rank; unused here."""
+
     def resume(self, rows: list[dict]) -> None:
         """Take up the history of an earlier run (time-series rows as read from its CSV) after a restart."""
         for r in rows:
@@ -507,9 +510,26 @@ OBSERVERS = {"none": Observer, "hydrostatic": HydrostaticObserver, "poiseuille":
              "cavity": CavityObserver}
 
 
+def _open_boundary_observer(kind):
+    # their modules build on this one
+    if kind == "channel":
+        from psph.validation.channel import ChannelObserver
+
+        return ChannelObserver
+    if kind == "turek_hron_cfd":
+        from psph.validation.turek_hron_cfd import TurekHronCfdObserver
+
+        return TurekHronCfdObserver
+    from psph.validation.wind_tunnel import WindTunnelObserver
+
+    return WindTunnelObserver
+
+
 def make_observer(case) -> Observer:
     """The observer for `case.case.validation`."""
     kind = case.case.validation
+    if kind in ("channel", "wind_tunnel", "turek_hron_cfd"):
+        return _open_boundary_observer(kind)(case)
     if kind not in OBSERVERS:
         raise ValueError(f"no observer for validation {kind!r}; known: {', '.join(OBSERVERS)}")
     return OBSERVERS[kind](case)

@@ -75,6 +75,15 @@ max = [1.0, 1.5]
 open_sides = ["+y"]
 """
 
+# a disk in hydrostatic-2d's water (fluid [0, 1]^2, dp = 0.05)
+DISK_OF_NO_BODY = """
+[[walls]]
+type = "disk"
+centre = [0.5, 0.5]
+radius = 0.1
+body = "cylinder"
+"""
+
 THIN_WALL_BLOCK = """
 [[walls]]
 type = "block"
@@ -206,6 +215,12 @@ CASES = {
     "fluid-inside-a-tank-wall": (lambda t, c: ["hydrostatic-2d", "--set",
                                                "fluid.blocks=[{min=[-0.075,0.0],max=[1.0,0.5]}]"],
                                  ["fluid.blocks[0]", "overlaps the particles of walls[0]", "tank shell"]),
+    "wall-of-an-unknown-body": (lambda t, c: [case_plus(t, "hydrostatic-2d", DISK_OF_NO_BODY)],
+                                ["walls[1].body", "'cylinder' is not a body of [[bodies]]", "add a [[bodies]] table"]),
+    "disk-off-the-fluid-lattice": (lambda t, c: [case_plus(t, "hydrostatic-2d", DISK_OF_NO_BODY.replace(
+        "centre = [0.5, 0.5]", "centre = [0.52, 0.5]").replace('body = "cylinder"', ""))],
+                                   ["walls[1]", "0.4 spacings off that of fluid.blocks[0] along x",
+                                    "whole number of spacings"]),
     "fluid-inside-a-wall-block": (lambda t, c: [case_plus(t, "dam-break-2d", WALL_BLOCK_IN_THE_COLUMN)],
                                   ["fluid.blocks[0]", "overlaps the particles of walls[1]", "wall block"]),
     "closed-wall-across-a-periodic-axis": (lambda t, c: [case_with(t, "poiseuille-2d", 'open_sides = ["-x", "+x"]',

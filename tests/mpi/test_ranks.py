@@ -81,6 +81,7 @@ def assert_same(a: dict, b: dict):
     ("dam-break-2d", 120, "float64"),     # DBC walls, free surface, particles migrating between slabs
     ("dam-break-3d", 10, "float64"),      # 3D, periodic span
     ("cavity-2d", 100, "float64"),        # a sliding lid: its surface velocity travels in the halos
+    ("channel-2d", 100, "float64"),       # an inlet and an outlet beside mDBC walls: particles made and deleted
     # float32 sums each lane's candidates: the same only because halos and images hold whole cells
     ("taylor-green-2d", 60, "float32"),   # (it differed from step 24 on while a halo could cut a cell)
     ("poiseuille-2d", 60, "float32"),
