@@ -71,7 +71,9 @@ class Fluid:
                                                      "start along -gravity, m (default: top of the fluid)")
     max_speed: float = _spec(0.0, minimum=0.0, doc="expected peak flow speed for the sound-speed check, m/s "
                                                   "(0 = estimate from free fall, initial and wall velocities)")
-    initial_flow: str = _spec("rest", choices=("rest", "taylor_green"), doc="analytic initial field")
+    initial_flow: str = _spec("rest", choices=("rest", "taylor_green", "inflow"),
+                              doc="analytic initial field; 'inflow': the first inlet's velocity profile everywhere "
+                                  "(a channel started as if its flow had always run)")
     jitter: float = _spec(0.0, minimum=0.0, maximum=0.4, doc="displace fluid particles at random by up to this "
                                                             "fraction of dp per axis (a disordered start; fixed seed)")
     blocks: tuple = _spec(doc="[[fluid.blocks]] tables")
@@ -886,6 +888,13 @@ def validate_zones(case: Case) -> None:
     from psph.zones.checks import check_zones
 
     check_zones(case)
+    if case.fluid.initial_flow == "inflow":
+        if not case.inlets:
+            raise CaseError("fluid.initial_flow", "'inflow' takes the first inlet's velocity profile, and the case "
+                                                  "has no [[inlets]]", "add an [[inlets]] table, or start at 'rest'")
+        if case.inlets[0].ramp_time > 0:
+            raise CaseError("inlets[0].ramp_time", "ramps the inflow up from rest, while fluid.initial_flow = "
+                                                   "'inflow' starts the fluid at full speed", "drop one of the two")
 
 
 def wall_layers_for(h: float, dp: float, layers: int) -> int:

@@ -241,6 +241,10 @@ def build_particles(case: Case) -> ParticleSet:
     if case.fluid.initial_flow == "taylor_green":
         fl = kind == Kind.FLUID
         vel[fl], p[fl] = taylor_green_field(case, pos[fl])
+    if case.fluid.initial_flow == "inflow":   # the inlet's profile carried down the channel
+        fl = kind == Kind.FLUID
+        inlet = next(g for g in zone_geometries(case) if g.inlet)
+        vel[fl] = imposed_velocity(case, inlet, pos[fl], math.inf)
     rho = density_from_pressure(p, rho0, num.sound_speed, num.gamma)
     n = len(pos)
     fields = {"pos": pos, "vel": vel, "rho": rho, "mass": np.full(n, rho0 * dp ** dim), "kind": kind,

@@ -8,21 +8,17 @@ import numpy as np
 
 from psph.kinds import Kind
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN, Observer, _finite_or_nan, corrected_interpolation
+from psph.validation.observers import NAN, Observer, _finite_or_nan
 
-PROFILE_POINTS = 39  # across the channel, walls excluded
-
-
-def _trapezoid(y, x) -> float:
-    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
+SLAB = 2.0  # particle spacings: the width of the section whose particles are judged
 
 
 class ChannelObserver(Observer):
-    """A channel along x between walls at the inlet's y edges, fed at mean speed U: at the end of the run the
-    velocity u(y) across the channel at x = 80 % of the fluid's length (past the entrance length, before the
-    outlet's reach) is interpolated (first-order corrected) and held against u = 6 U y (H - y) / H^2; the error
-    is max |u - u_P| / max u_P = 1.5 U. The mass flow through that section over U H is a metric too (1 when
-    the inlet's flow reaches it)."""
+    """A channel along x between walls at the inlet's y edges, fed at mean speed U: at the end of the run, the
+    fluid particles in a section two spacings wide at x = 80 % of the fluid's length (past the entrance length,
+    before the outlet's reach) are held against u = 6 U y (H - y) / H^2; the error is max |u - u_P| / max u_P
+    (max u_P = 1.5 U), particle by particle (an interpolation would add its own smoothing of the parabola). The
+    section's flow rate over U H is a metric too (1 when the inlet's flow reaches it)."""
 
     SECTION = 0.8
 
@@ -34,26 +30,26 @@ class ChannelObserver(Observer):
         blocks = case.fluid.blocks
         x0, x1 = min(b.min[0] for b in blocks), max(b.max[0] for b in blocks)
         self.x = x0 + self.SECTION * (x1 - x0)
+        self.width = SLAB * case.numerics.dp
 
-    def profile(self, fields):
-        """(y / H, u / U, exact u / U) across the section."""
-        s = (np.arange(PROFILE_POINTS) + 1.0) / (PROFILE_POINTS + 1)
-        pts = np.stack([np.full_like(s, self.x), self.y0 + s * self.H], axis=1)
-        u = corrected_interpolation(self.case, fields, pts, fields["vel"][:, :1])[:, 0] / self.U
-        return s, u, 6.0 * s * (1.0 - s)
+    def section(self, fields):
+        """(y / H, u / U, exact u / U, volume) of the fluid particles in the section."""
+        sel = (fields["kind"] == Kind.FLUID) & (np.abs(fields["pos"][:, 0] - self.x) < 0.5 * self.width)
+        s = (fields["pos"][sel, 1] - self.y0) / self.H
+        return s, fields["vel"][sel, 0] / self.U, 6.0 * s * (1.0 - s), fields["mass"][sel] / fields["rho"][sel]
 
     def metrics(self, t, fields):
-        if not (fields["kind"] == Kind.FLUID).any() or not math.isfinite(self.U):
+        s, u, exact, vol = self.section(fields)
+        if not len(s) or not math.isfinite(self.U):
             return {"profile_error": NAN, "flow_rate_ratio": NAN}
-        s, u, exact = self.profile(fields)
         return {"profile_error": _finite_or_nan(np.max(np.abs(u - exact)) / 1.5),
-                "flow_rate_ratio": _finite_or_nan(_trapezoid(np.r_[0.0, u, 0.0], np.r_[0.0, s, 1.0]))}
+                "flow_rate_ratio": float(np.sum(u * vol) / (self.width * self.H))}
 
     def comparison(self, t, fields):
-        if not (fields["kind"] == Kind.FLUID).any() or not math.isfinite(self.U):
+        s, u, _, _ = self.section(fields)
+        if not len(s) or not math.isfinite(self.U):
             return []
-        s, u, exact = self.profile(fields)
         fine = np.linspace(0.0, 1.0, 101)
         return [Panel(f"velocity across the channel at x = {self.x:.3g} m, t = {t:.3g} s", "y / H", "u / U", (
-            Curve("psph", s, u, points=True),
+            Curve("psph, one dot per particle", s, u, points=True),
             Curve("plane Poiseuille flow", fine, 6.0 * fine * (1.0 - fine), reference=True)))]

@@ -8,6 +8,7 @@ import json
 import subprocess
 import sys
 
+import h5py
 import pytest
 
 
@@ -104,3 +105,34 @@ def test_cavity_centre_lines_against_ghia(tmp_path):
     assert m["u_centre_line_max_error"] < 0.03 and m["v_centre_line_max_error"] < 0.03
     count, _ = fluid_outside_the_cavity(tmp_path / "cavity-2d", 0.02)
     assert count == 0
+
+
+@pytest.mark.slow
+def test_channel_develops_the_poiseuille_profile(tmp_path):
+    """A uniform inflow at Re = 10 develops into plane Poiseuille flow: the bar is 2 % of the peak; measured 0.21 %
+    (particle by particle at x = 0.4 m, t = 10 s)."""
+    m = run_case(tmp_path, "channel-2d")
+    assert m["profile_error"] < 0.02 and abs(m["flow_rate_ratio"] - 1) < 0.02
+
+
+def test_coarse_channel_keeps_its_fluid_in(tmp_path):
+    """20 particles across, to t = 2 s: particles are made and deleted, and no fluid is pressed into the walls at
+    the inlet corner, where the uniform inflow meets walls at rest (without shifting, fluid was inside the wall by
+    t = 1 s at 40 across)."""
+    m = run_case(tmp_path, "channel-2d", "--dp", "0.005", "--t-end", "2", "--set", "run.output_interval=0.25")
+    summary = json.loads((tmp_path / "channel-2d" / "summary.json").read_text())
+    zones = summary["open_boundaries"]
+    assert zones["particles_created"] > 500 and zones["particles_deleted"] > 500
+    for snap in sorted((tmp_path / "channel-2d" / "snapshots").glob("snap_*.h5")):
+        with h5py.File(snap) as f:
+            g = f["particles"]
+            y = g["pos"][()][g["kind"][()] == 0, 1]
+        assert ((y > -0.0025) & (y < 0.1025)).all(), f"fluid inside a wall in {snap.name}"
+    assert m["flow_rate_ratio"] > 0.8
+
+
+@pytest.mark.slow
+def test_wind_tunnel_stays_uniform(tmp_path):
+    m = run_case(tmp_path, "wind-tunnel")
+    assert m["mean_speed_error"] < 0.01 and m["velocity_deviation"] < 0.02 and m["density_deviation"] < 0.005
+    assert m["particle_count_change"] < 0.01 and m["inlet_neighbours_over_bulk"] > 0.8
