@@ -1062,6 +1062,19 @@ def inert_settings(case: Case) -> list[str]:
 PROBE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
+def _check_names(tables, section: str, pattern, longest: int, rule: str, clash: str = "") -> None:
+    """Each table's `name` plain (matching `pattern`, at most `longest` characters) and its own, case aside."""
+    seen = {}
+    for i, t in enumerate(tables):
+        path = f"{section}[{i}].name"
+        if not pattern.fullmatch(t.name) or len(t.name) > longest:
+            raise CaseError(path, f"{t.name!r} is not a plain name", rule)
+        if t.name.lower() in seen:
+            raise CaseError(path, f"{t.name!r} is the name of {section}[{seen[t.name.lower()]}] too{clash}",
+                            f"give each of [[{section}]] a name of its own")
+        seen[t.name.lower()] = i
+
+
 def _validate_probes(case: Case) -> None:
     """Each probe set: a plain file name of its own, known quantities, points (and a line) inside the domain,
     columns that tell its points apart."""
@@ -1069,16 +1082,10 @@ def _validate_probes(case: Case) -> None:
         return
     from psph.io.probe_columns import point_label
 
-    seen = {}
+    _check_names(case.probes, "probes", PROBE_NAME, 100, "it names the file OUT/probes/NAME.csv: use letters, "
+                 "digits, '.', '_' and '-', with no '/' or leading '.'", " (their files would be one)")
     for i, pr in enumerate(case.probes):
         path = f"probes[{i}]"
-        if not PROBE_NAME.fullmatch(pr.name) or len(pr.name) > 100:
-            raise CaseError(f"{path}.name", f"{pr.name!r} is not a plain name", "it names the file "
-                            "OUT/probes/NAME.csv: use letters, digits, '.', '_' and '-', with no '/' or leading '.'")
-        if pr.name.lower() in seen:
-            raise CaseError(f"{path}.name", f"{pr.name!r} is the name of probes[{seen[pr.name.lower()]}] too "
-                                            f"(their files would be one)", "give each probe set a name of its own")
-        seen[pr.name.lower()] = i
         _validate_probe_quantities(case, path, pr)
         _validate_probe_line(case, path, pr)
         for k, x in enumerate(pr.points):
@@ -1148,16 +1155,10 @@ def _validate_bodies(case: Case) -> None:
             raise CaseError(f"walls[{i}].body", f"{w.body!r} is not a body of [[bodies]]",
                             f"did you mean {near[0]!r}?" if near else f"add a [[bodies]] table with name = "
                                                                       f"{w.body!r}, or drop the key")
-    named = {}
+    _check_names(case.bodies, "bodies", BODY_NAME, 60, "it begins the body's time-series columns (NAME_fx, ...): "
+                 "use letters, digits and '_', starting with a letter")
     for i, b in enumerate(case.bodies):
         path = f"bodies[{i}]"
-        if not BODY_NAME.fullmatch(b.name) or len(b.name) > 60:
-            raise CaseError(f"{path}.name", f"{b.name!r} is not a plain name", "it begins the body's time-series "
-                            "columns (NAME_fx, ...): use letters, digits and '_', starting with a letter")
-        if b.name.lower() in named:
-            raise CaseError(f"{path}.name", f"{b.name!r} is the name of bodies[{named[b.name.lower()]}] too",
-                            "give each body a name of its own")
-        named[b.name.lower()] = i
         _vector(f"{path}.moment_centre", b.moment_centre, case.dim, allow_empty=False)
         lo, hi = case.domain.min, case.domain.max
         for a in range(case.dim):
