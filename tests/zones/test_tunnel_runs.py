@@ -81,3 +81,25 @@ def test_restart_across_creations_continues_bit_for_bit(tmp_path):
     again = final_state(resumed)
     for k in straight:
         assert np.array_equal(straight[k], again[k]), f"{k} differs after the restart"
+
+
+@pytest.mark.skipif(mpiexec() is None, reason="no mpiexec")
+def test_checkpoint_from_two_ranks_continues_on_one_bit_for_bit(tmp_path):
+    straight = final_state(run(tmp_path, "straight", "--steps", STEPS, slab_axis=1))
+    half = run(tmp_path, "half", "--steps", STEPS // 2, ranks=2, slab_axis=1)
+    resumed = tmp_path / "resumed"
+    shutil.copytree(half, resumed)
+    run(tmp_path, "resumed", "--steps", STEPS, "--restart", resumed / "checkpoint.h5", slab_axis=1)
+    again = final_state(resumed)
+    for k in straight:
+        assert np.array_equal(straight[k], again[k]), f"{k} differs after the restart on another rank count"
+
+
+def test_fluid_leaving_where_there_is_no_outlet_still_stops_the_run(tmp_path):
+    case = tmp_path / "no-outlet.toml"
+    text = tunnel_toml()
+    case.write_text(text[:text.index("[[outlets]]")] + text[text.index("[numerics]"):])
+    r = subprocess.run(psph_command(case, "--out", tmp_path / "o", "--quiet", "--steps", str(STEPS)),
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 3, r.stderr
+    assert "(fluid) left the domain" in r.stderr
