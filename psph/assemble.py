@@ -95,6 +95,9 @@ class PhaseTimes:
     halo: float = 0.0
     interaction: float = 0.0
     evaluations: int = 0
+    # open boundaries, parts of `interaction`: the buffers' extrapolated state, then its refresh of the ghosts
+    buffer_state: float = 0.0
+    buffer_halo: float = 0.0
 
 
 class FluidRHS:
@@ -230,7 +233,8 @@ class FluidRHS:
 
     def _buffer_state(self, ps, arr, active, perm, cell_start):
         """Inlet and outlet buffers: the density and velocity their zones extrapolate from the fluid."""
-        grid = self.grid
+        t0 = time.perf_counter()
+        grid, tm = self.grid, self.times
         rho_b, vel_b = arr["rho"].copy(), arr["vel"].copy()
         self.buffer_kernel(arr["pos"], arr["vel"], arr["rho"], arr["mass"], arr["kind"], active, self.zones.table,
                            grid.origin, grid.cell, grid.ncell, cell_start, self.prm, rho_b, vel_b)
@@ -238,12 +242,16 @@ class FluidRHS:
             ps["rho"][:] = rho_b
             ps["vel"][:] = vel_b.T
             arr["rho"], arr["vel"] = rho_b, vel_b
+            tm.buffer_state += time.perf_counter() - t0
             return
         own = perm[active]
         ps["rho"][own] = rho_b[active]
         ps["vel"][own] = vel_b[:, active].T
+        t1 = time.perf_counter()
         names = ("rho", "vel")
         arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
+        tm.buffer_state += t1 - t0
+        tm.buffer_halo += time.perf_counter() - t1
 
     def _surface_velocity(self, arr):
         """The velocity of every particle's surface as (dim, n) rows: the motion, plus a sliding wall's slide."""

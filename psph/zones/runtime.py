@@ -15,6 +15,7 @@ speed, so the new particle lands on the lattice site the column left free.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,7 @@ class OpenBoundaries:
         self.base = n_built - self.slots   # the first inlet slot's id
         self.table = self._kernel_table()
         self.counts = ZoneCounts()
+        self.seconds = 0.0   # wall seconds in `update` over a run (for the phase profile)
 
     def __bool__(self) -> bool:
         return bool(self.zones)
@@ -70,6 +72,7 @@ class OpenBoundaries:
 
     def update(self, ps: ParticleSet, t: float) -> None:
         """The crossings of the step that ended at t (module docstring), then the imposed velocities at t."""
+        t0 = time.perf_counter()
         kind, pos = ps["kind"], ps["pos"]
         delete = np.zeros(len(ps), bool)
         new_kind = kind.copy()
@@ -101,6 +104,7 @@ class OpenBoundaries:
             ps.extend(rows)
             self.counts.created += len(rows["gid"])
         self.prescribe(ps, t)
+        self.seconds += time.perf_counter() - t0
 
     def _successors(self, ps: ParticleSet, left: np.ndarray, g) -> dict:
         """The new inlet buffer particles behind those that left the inlet (`left`, indices into ps)."""
