@@ -46,8 +46,8 @@ def test_steady_turek_hron_errors_average_the_last_quarter():
 
 
 def test_inflow_start_carries_the_inlet_profile_down_the_channel():
-    case = builtin("turek-hron-cfd1", ("nu = 1.0e-3\n", 'nu = 1.0e-3\ninitial_flow = "inflow"\n'),
-                   ("ramp_time = 2.0", "ramp_time = 0.0"))
+    case = builtin("turek-hron-cfd1")
+    assert case.fluid.initial_flow == "inflow"
     ps = build_particles(case)
     fluid = ps["kind"] == Kind.FLUID
     y = ps["pos"][fluid, 1]
