@@ -165,9 +165,10 @@ class FluidRHS:
             ps.permute(order)
         return cell_start
 
-    def evaluate(self, ps: ParticleSet, reorder: bool = True) -> Rates:
+    def evaluate(self, ps: ParticleSet, reorder: bool = True, buffers: bool = True) -> Rates:
         """Rates for the owned particles of `ps`, which this first sorts into canonical order (in place;
-        see `neighbourhood` for `reorder`)."""
+        see `neighbourhood` for `reorder`). `buffers`: extrapolate the open boundaries' buffer state (once a step
+        is enough: the step's second evaluation keeps the first's)."""
         case, grid = self.case, self.grid
         arr, active, perm, cell_start = self.neighbourhood(ps, self.halo_fields, reorder)
         n_own = len(ps)
@@ -175,7 +176,7 @@ class FluidRHS:
         # the no-slip rule and the viscous terms see a sliding surface's velocity, the continuity and pressure
         # terms only the particles' motion: a surface sliding along itself pushes no fluid
         surface = self._surface_velocity(arr)
-        if self.zones:   # before the walls: a wall beside a zone sees the buffers as fluid
+        if self.zones and buffers:   # before the walls: a wall beside a zone sees the buffers as fluid
             self._buffer_state(ps, arr, active, perm, cell_start)
         if self.mdbc:
             self._wall_state(ps, arr, surface, active, perm, cell_start)

@@ -185,7 +185,9 @@ class Integrator:
 
         # half a step on, the owned particles keep the order of the first evaluation (its locality will
         # do); the kernels see the canonical merged order all the same. Without ghosts this still sorts.
-        rates = self.rhs.evaluate(ps, reorder=False)  # may reorder ps, saved fields included
+        # may reorder ps, saved fields included. The buffers keep the state extrapolated at t: the corrector
+        # moves them with their velocity at t anyway, and a second extrapolation cost a sixth of the step
+        rates = self.rhs.evaluate(ps, reorder=False, buffers=False)
         self._keep_body_forces(rates, t + half)
         self._update_tau(ps, rates)
         _density_corrector(ps["rho"], ps["rho_n"], rates.drho, dt, ps["kind"], self.dbc, self.rho0)

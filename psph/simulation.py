@@ -35,6 +35,7 @@ from psph.particles import ParticleSet
 from psph.physics.eos import pressure_and_sound_speed
 from psph.probes import make_probes
 from psph.validation.observers import make_observer
+from psph.zones.checks import buffer_layers
 
 BASE_COLUMNS = ("step", "time", "dt", "kinetic_energy", "mass", "max_speed", "rho_min", "rho_max")
 ZONE_COLUMNS = ("n_particles", "n_fluid")   # with open boundaries, which change them
@@ -490,9 +491,8 @@ def make_decomposition(case: Case, comm) -> Decomposition:
     reach = 2 * h * 1.1
     if case.numerics.boundary == "mdbc" and case.walls:
         reach += 2 * (max(wall_layers(case, w) for w in case.walls) + 1) * case.numerics.dp
-    zones = case.inlets + case.outlets
-    if zones:   # a buffer particle's ghost node lies up to twice its zone's thickness inside the fluid
-        reach += 2 * max(z.max[z.axis] - z.min[z.axis] for z in zones) + case.numerics.dp
+    if case.inlets or case.outlets:   # a buffer particle's ghost node lies up to twice the buffer's thickness inside
+        reach += 2 * buffer_layers(case) * case.numerics.dp + case.numerics.dp
     grid = neighbour_grid(case)
     return Decomposition(comm, case.domain.min, case.domain.max, case.periodic, reach,
                          axis=case.domain.slab_axis, cell=grid.cell, origin=grid.origin)

@@ -11,6 +11,7 @@ from psph.validation.comparison import Curve, Panel
 from psph.validation.observers import NAN, Observer, _finite_or_nan
 
 SLAB = 2.0  # particle spacings: the width of the section whose particles are judged
+FLOW_SLAB = 10.0  # and of the one whose flow rate is measured (a wider one: the count in it fluctuates less)
 
 
 class ChannelObserver(Observer):
@@ -32,18 +33,22 @@ class ChannelObserver(Observer):
         self.x = x0 + self.SECTION * (x1 - x0)
         self.width = SLAB * case.numerics.dp
 
-    def section(self, fields):
-        """(y / H, u / U, exact u / U, volume) of the fluid particles in the section."""
-        sel = (fields["kind"] == Kind.FLUID) & (np.abs(fields["pos"][:, 0] - self.x) < 0.5 * self.width)
+    def section(self, fields, width=None):
+        """(y / H, u / U, exact u / U, volume) of the fluid particles in the section (`width` wide: the profile's
+        by default)."""
+        width = width or self.width
+        sel = (fields["kind"] == Kind.FLUID) & (np.abs(fields["pos"][:, 0] - self.x) < 0.5 * width)
         s = (fields["pos"][sel, 1] - self.y0) / self.H
         return s, fields["vel"][sel, 0] / self.U, 6.0 * s * (1.0 - s), fields["mass"][sel] / fields["rho"][sel]
 
     def metrics(self, t, fields):
-        s, u, exact, vol = self.section(fields)
+        s, u, exact, _ = self.section(fields)
         if not len(s) or not math.isfinite(self.U):
             return {"profile_error": NAN, "flow_rate_ratio": NAN}
+        wide = FLOW_SLAB * self.case.numerics.dp
+        _, u_wide, _, vol = self.section(fields, wide)
         return {"profile_error": _finite_or_nan(np.max(np.abs(u - exact)) / 1.5),
-                "flow_rate_ratio": float(np.sum(u * vol) / (self.width * self.H))}
+                "flow_rate_ratio": float(np.sum(u_wide * vol) / (wide * self.H))}
 
     def comparison(self, t, fields):
         s, u, _, _ = self.section(fields)
