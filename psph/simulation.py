@@ -486,13 +486,14 @@ class Simulation:
 
 def make_decomposition(case: Case, comm) -> Decomposition:
     """Slabs whose halos carry everything the kernels can reach: a support around each particle, plus
-    the reach of the mDBC ghost nodes, plus a skin for the motion within one step."""
-    h = case.h
-    reach = 2 * h * 1.1
+    the reach of the mDBC ghost nodes, plus a skin for the motion within one step; along an open boundary's axis,
+    the reach of its buffers' ghost nodes too."""
+    support, dp = 2 * case.h * 1.1, case.numerics.dp
+    reach = np.full(case.dim, support)
     if case.numerics.boundary == "mdbc" and case.walls:
-        reach += 2 * (max(wall_layers(case, w) for w in case.walls) + 1) * case.numerics.dp
-    if case.inlets or case.outlets:   # a buffer particle's ghost node lies up to twice the buffer's thickness inside
-        reach += 2 * buffer_layers(case) * case.numerics.dp + case.numerics.dp
+        reach += 2 * (max(wall_layers(case, w) for w in case.walls) + 1) * dp
+    for z in case.inlets + case.outlets:   # a buffer's ghost node lies up to twice its thickness inside the fluid
+        reach[z.axis] = max(reach[z.axis], support + (2 * buffer_layers(case) + 1) * dp)
     grid = neighbour_grid(case)
     return Decomposition(comm, case.domain.min, case.domain.max, case.periodic, reach,
                          axis=case.domain.slab_axis, cell=grid.cell, origin=grid.origin)

@@ -43,8 +43,10 @@ class DecompositionError(Exception):
 
 
 class Decomposition:
-    def __init__(self, comm, lo, hi, periodic, support: float, axis: int = -1, cell: float | None = None,
+    def __init__(self, comm, lo, hi, periodic, support, axis: int = -1, cell: float | None = None,
                  origin=None):
+        """`support`: the halo reach, one for every axis or one per axis (an open boundary's buffers reach
+        farther along their zone's axis only)."""
         self.comm = comm
         self.rank = 0 if comm is None else comm.Get_rank()
         self.size = 1 if comm is None else comm.Get_size()
@@ -52,9 +54,10 @@ class Decomposition:
         self.hi = np.asarray(hi, float)
         self.length = self.hi - self.lo
         self.periodic = tuple(bool(p) for p in periodic)
-        self.support = float(support)
+        self.reach = np.broadcast_to(np.asarray(support, float), self.lo.shape).copy()
         self.axis = int(np.argmax(self.length)) if axis < 0 else int(axis)
-        self.cell = float(cell or support)  # slab bounds sit on multiples of this (the neighbour grid)
+        self.support = float(self.reach[self.axis])   # across the slab faces
+        self.cell = float(cell or self.reach.min())  # slab bounds sit on multiples of this (the neighbour grid)
         # the neighbour grid's lower corner: halos and images carry whole cells of that grid
         self.origin = self.lo.copy() if origin is None else np.asarray(origin, float)
         self.bounds = np.array([-np.inf, np.inf]) if self.size == 1 else None
@@ -249,7 +252,7 @@ class Decomposition:
     def _near(self, x, a, lo, low_shift, hi, high_shift):
         """near_faces along axis a: the particles in the cells within a support above face `lo` and below
         face `hi`, in the frames their shifts move them into."""
-        o, c, reach = self.origin[a], self.cell, self.support
+        o, c, reach = self.origin[a], self.cell, self.reach[a]
         none = 2 ** 62  # a cell index no particle has: for an infinite face (the domain's outer slabs)
         low_last = face_cell(lo, reach, low_shift, o, c) if np.isfinite(lo) else -none
         high_first = face_cell(hi, -reach, high_shift, o, c) if np.isfinite(hi) else none
