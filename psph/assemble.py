@@ -95,7 +95,8 @@ class PhaseTimes:
     halo: float = 0.0
     interaction: float = 0.0
     evaluations: int = 0
-    # open boundaries, parts of `interaction`: the buffers' extrapolated state, then its refresh of the ghosts
+    # open boundaries, parts of `interaction`: the buffers' extrapolated state, then its writing back and the
+    # refresh of the ghosts' copies
     buffer_state: float = 0.0
     buffer_halo: float = 0.0
 
@@ -110,9 +111,10 @@ class FluidRHS:
         self.kernel = fluid.rates_kernel(self.sw)
         self.mdbc = case.numerics.boundary == "mdbc" and bool(case.walls)
         self.no_slip = self.mdbc and case.numerics.no_slip
-        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip, case.numerics.no_slip_rule == "quadratic",
-                                        self.sw.open_boundaries) if self.mdbc else None)
-        # open boundaries: the buffers' state at each evaluation, the crossings after each step (the integrator)
+        quadratic = case.numerics.no_slip_rule == "quadratic"
+        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip, quadratic, self.sw.open_boundaries)
+                            if self.mdbc else None)
+        # open boundaries: the buffers' state once a step (evaluate), the crossings after it (the integrator)
         self.zones = OpenBoundaries(case, count_particles(case)) if self.sw.open_boundaries else None
         self.buffer_kernel = buffer_kernel(case.dim, self.sw.kernel) if self.zones else None
         self.sliding = any(w.sliding for w in case.walls)
@@ -219,18 +221,7 @@ class FluidRHS:
         velv = arr["vel"].copy() if self.no_slip else arr["vel"]  # fluid: its own velocity
         self.wall_kernel(arr["pos"], arr["vel"], surface, arr["rho"], arr["mass"], arr["kind"], active, arr["offset"],
                          grid.origin, grid.cell, grid.ncell, cell_start, self.prm, rho_w, velv)
-        if perm is None:
-            ps["rho"][:] = rho_w
-            if self.no_slip:
-                ps["velv"][:] = velv.T
-            arr["rho"], arr["velv"] = rho_w, velv
-            return
-        own = perm[active]
-        ps["rho"][own] = rho_w[active]
-        names = ("rho", "velv") if self.no_slip else ("rho",)
-        if self.no_slip:
-            ps["velv"][own] = velv[:, active].T
-        arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
+        self._keep_own(ps, arr, {"rho": rho_w, "velv": velv} if self.no_slip else {"rho": rho_w}, active, perm)
 
     def _buffer_state(self, ps, arr, active, perm, cell_start):
         """Inlet and outlet buffers: the density and velocity their zones extrapolate from the fluid."""
@@ -239,20 +230,24 @@ class FluidRHS:
         rho_b, vel_b = arr["rho"].copy(), arr["vel"].copy()
         self.buffer_kernel(arr["pos"], arr["vel"], arr["rho"], arr["mass"], arr["kind"], active, self.zones.table,
                            grid.origin, grid.cell, grid.ncell, cell_start, self.prm, rho_b, vel_b)
-        if perm is None:
-            ps["rho"][:] = rho_b
-            ps["vel"][:] = vel_b.T
-            arr["rho"], arr["vel"] = rho_b, vel_b
-            tm.buffer_state += time.perf_counter() - t0
-            return
-        own = perm[active]
-        ps["rho"][own] = rho_b[active]
-        ps["vel"][own] = vel_b[:, active].T
         t1 = time.perf_counter()
-        names = ("rho", "vel")
-        arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
+        self._keep_own(ps, arr, {"rho": rho_b, "vel": vel_b}, active, perm)
         tm.buffer_state += t1 - t0
         tm.buffer_halo += time.perf_counter() - t1
+
+    def _keep_own(self, ps, arr, new, active, perm):
+        """Write the owned particles' rows of `new` (merged arrays by field, the ROW_FIELDS as (d, n) rows) into
+        `ps`, and bring the merged arrays up to date with them, the ghosts' copies refreshed from their owners."""
+        if perm is None:
+            for k, v in new.items():
+                ps[k][:] = v.T if k in ROW_FIELDS else v
+            arr.update(new)
+            return
+        own = perm[active]
+        for k, v in new.items():
+            ps[k][own] = v[:, active].T if k in ROW_FIELDS else v[active]
+        names = tuple(new)
+        arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
 
     def _surface_velocity(self, arr):
         """The velocity of every particle's surface as (dim, n) rows: the motion, plus a sliding wall's slide."""

@@ -28,6 +28,11 @@ def lattice(lo, hi, dp) -> np.ndarray:
     return np.stack([m.ravel() for m in mesh], axis=1)
 
 
+def lattice_count(lo, hi, dp) -> int:
+    """The number of points lattice(lo, hi, dp) makes."""
+    return math.prod(_points_along(lo[a], hi[a], dp) for a in range(len(lo)))
+
+
 def wall_layers(case: Case, wall: Wall) -> int:
     """Enough layers to fill a kernel support (2h), unless the case asks for more."""
     return wall_layers_for(case.h, case.numerics.dp, wall.layers)
@@ -44,10 +49,8 @@ def count_particles(case: Case) -> int:
     """The number of particles build_particles makes, counted from the lattice without building it (for the
     memory check before a build)."""
     dp = case.numerics.dp
-    def points(lo, hi):
-        return math.prod(_points_along(lo[a], hi[a], dp) for a in range(case.dim))
-
-    total = sum(points(b.min, b.max) for b in case.fluid.blocks) + sum(points(g.lo, g.hi) for g in zone_geometries(case))
+    total = (sum(lattice_count(b.min, b.max, dp) for b in case.fluid.blocks)
+             + sum(lattice_count(g.lo, g.hi, dp) for g in zone_geometries(case)))
     total -= sum(d.covered_count(b.min, _shape(b.min, b.max, dp)) for b in case.fluid.blocks
                  for d in _disks_covering(case, b))
     return total + sum(count_wall_particles(case, w) for w in case.walls)
@@ -57,7 +60,7 @@ def count_wall_particles(case: Case, w: Wall) -> int:
     """The particles box_wall or block_wall makes for the wall, counted from the lattice."""
     dp = case.numerics.dp
     if w.type == "block":
-        return math.prod(_points_along(w.min[a], w.max[a], dp) for a in range(case.dim))
+        return lattice_count(w.min, w.max, dp)
     if w.type == "disk":
         return _disk(case, w).count
     lo, hi, ext_lo, ext_hi = _box_extent(case, w)

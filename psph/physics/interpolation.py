@@ -95,11 +95,12 @@ def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, m
                   cell_start, h, a_d, mat, rhs, matq, rhsq):
     """Add the fluid particles within 2h of x0 to A (mat, (dim + 1)^2) and the right-hand sides rhs: column 0 the
     masses (for the density), column 1 + c the volume-weighted row fields[c] (of n_fields rows (k, n) of the
-    merged arrays; X (dim, n)); with `buffers`, inlet and outlet buffer particles count as fluid. With `quadratic`, also the weighted least-squares quadratic fit (weights
-    V_j W_0j) of the first rhsq.shape[1] rows of `fields` to matq (quadratic_terms(dim) square) and rhsq.
+    merged arrays; X (dim, n)); with `buffers`, inlet and outlet buffer particles count as fluid. With
+    `quadratic`, also the weighted least-squares quadratic fit (weights V_j W_0j) of the first rhsq.shape[1] rows
+    of `fields` to matq (quadratic_terms(dim) square) and rhsq.
 
-    dim, n_fields, kern (the kernel), quadratic and buffers are meant to be constants of the calling kernel (a closure's
-    variables): inlined, this function's branches then fold and its loops unroll. (Returning a closure of them
+    dim, n_fields, kern (the kernel), quadratic and buffers are meant to be constants of the calling kernel (a
+    closure's variables): inlined, this function's branches then fold and its loops unroll. (Returning a closure of them
     instead would keep numba from caching the kernels that call it.)"""
     n_q = matq.shape[0]
     support = 2.0 * h

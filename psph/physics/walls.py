@@ -142,8 +142,8 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buf
             rhs = np.zeros((dim + 1, dim + 1))
             matq = np.zeros((n_q, n_q))  # the quadratic fit (unused by the mirror)
             rhsq = np.zeros((n_q, dim))
-            fluid_moments(dim, dim, kern, quadratic, buffers, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
-                          h, a_d, mat, rhs, matq, rhsq)   # the fields: the velocities
+            fluid_moments(dim, dim, kern, quadratic, buffers, xg, X, V, rho, mass, kind, origin, cell, ncell,
+                          cell_start, h, a_d, mat, rhs, matq, rhsq)   # the fields: the velocities
             shepard = mat[0, 0]
             if shepard <= 0.0:
                 rho_out[b] = rho0

@@ -84,9 +84,11 @@ class TurekHronCfdObserver(Observer):
         name, drag, _, lift, _, _ = self.ref
         ends = np.array([t[0], t[-1]])
         return [Panel(f"{name}: drag on cylinder + flag", "t (s)", "drag (N/m)", (
-                    Curve("psph", t, fx), Curve(f"Turek & Hron (2006) {name}", ends, np.full(2, drag), reference=True))),
+                    Curve("psph", t, fx),
+                    Curve(f"Turek & Hron (2006) {name}", ends, np.full(2, drag), reference=True))),
                 Panel(f"{name}: lift on cylinder + flag", "t (s)", "lift (N/m)", (
-                    Curve("psph", t, fy), Curve(f"Turek & Hron (2006) {name}", ends, np.full(2, lift), reference=True)))]
+                    Curve("psph", t, fy),
+                    Curve(f"Turek & Hron (2006) {name}", ends, np.full(2, lift), reference=True)))]
 
 
 def last_periods(t, y):

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from psph.cases.build import lattice
+from psph.cases.build import lattice_count
 from psph.kinds import Kind
 from psph.particles import ParticleSet
 from psph.physics import buffers
@@ -40,7 +40,7 @@ class OpenBoundaries:
         self.case = case
         self.zones = zone_geometries(case)
         dp = case.numerics.dp
-        self.slots = sum(len(lattice(g.lo, g.hi, dp)) for g in self.zones if g.inlet)
+        self.slots = sum(lattice_count(g.lo, g.hi, dp) for g in self.zones if g.inlet)
         self.base = n_built - self.slots   # the first inlet slot's id
         self.table = self._kernel_table()
         self.counts = ZoneCounts()
@@ -108,8 +108,7 @@ class OpenBoundaries:
 
     def _successors(self, ps: ParticleSet, left: np.ndarray, g) -> dict:
         """The new inlet buffer particles behind those that left the inlet (`left`, indices into ps)."""
-        rows = ps.take(left)
-        rows["pos"] = rows["pos"].copy()
+        rows = ps.take(left)   # copies
         rows["pos"][:, g.axis] -= g.direction * g.thickness
         rows["gid"] = rows["gid"] + self.slots
         rows["kind"] = np.full(len(left), Kind.INLET, rows["kind"].dtype)
