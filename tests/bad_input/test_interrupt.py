@@ -147,13 +147,16 @@ def test_kill_between_checkpoints_keeps_the_last_one(tmp_path, reference):
     """kill -9 cannot be caught: what is left is the last periodic checkpoint (written atomically, so a kill in
     the middle of a write leaves the one before), and a lock that no process holds, which the next run reclaims."""
     out = tmp_path / "out"
-    proc = start(out, 1, "--set", "run.checkpoint_interval=0.2")
+    proc = start(out, 1, "--set", "run.checkpoint_interval=0.05")
     wait_for_step(proc, 30)
     deadline = time.monotonic() + 60
     while not (out / "checkpoint.h5").exists():
         assert time.monotonic() < deadline and proc.poll() is None, "no periodic checkpoint"
-        time.sleep(0.05)
-    time.sleep(0.5)
+        time.sleep(0.01)
+    # A few steps past the first checkpoint, and well before the end: a fixed sleep here let a fast machine
+    # finish all 250 steps first.
+    wait_for_step(proc, int(next(line for line in proc.stdout if line.startswith("step")).split()[1]) + 3)
+    assert proc.poll() is None, "the run ended before it could be killed"
     proc.kill()
     proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == -signal.SIGKILL
