@@ -31,9 +31,10 @@ STUDIES = {
     "hydrostatic-3d": ([0.06, 0.05, 0.04], [0.06], ["pressure_max_rel_error"]),
     # dividing the 0.4 m periodic span (0.07 and 0.06, used before, left a gap at the seam)
     "dam-break-3d": ([0.08, 0.4 / 6, 0.05], [0.08], ["surge_front_max_rel_error", "surge_front_signed_mean"]),
-    "channel-2d": ([0.005, 0.0025, 0.00125], [0.005], ["profile_error"]),
-    # the spacing must divide the cylinder's centre and the flag's edges: 0.01, 0.005, 0.0025 m
-    "turek-hron-cfd1": ([0.01, 0.005, 0.0025], [0.01], ["drag_error", "lift_error"]),
+    "channel-2d": ([0.01, 0.005, 0.0025], [0.01], ["profile_error"]),  # H/10, H/20, H/40
+    # the spacing must divide the cylinder's centre and the flag's edges: 0.01, 0.005, 0.0025 m; the last
+    # (D/40) would take about four hours on one core, so the study stops at D/20
+    "turek-hron-cfd1": ([0.01, 0.005], [0.01], ["drag_error", "lift_error"]),
 }
 QUICK_T_END = {"poiseuille-2d": 0.3, "taylor-green-2d": 0.5, "dam-break-2d": 0.4, "channel-2d": 2.0,
                "turek-hron-cfd1": 2.0}
