@@ -1,20 +1,20 @@
-"""A case: frozen dataclasses for physics, numerics and output, and their validation.
-
-Every default lives here, in the field definitions. A case file is a TOML document whose tables
-mirror these classes; `parse_case` checks keys, types and ranges and raises `CaseError` naming the
-key and the fix before any compute starts.
+"""A fluid case's tables (physics, numerics, output), their validation, and the reading of any case file:
+`parse_case` checks a TOML document's keys, types, ranges and consistency before any compute starts, raising
+a `CaseError` that names the key and the fix, and hands a structure-only case to psph.solid.config. The
+tables are declared with psph.schema, every default in its field's definition.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import re
-from dataclasses import dataclass, field
-from typing import Any, get_origin, get_type_hints
+from dataclasses import dataclass
+from typing import Any
 
 from psph.errors import CaseError
+from psph.schema import (MAX_COUNT, CaseInfo, RunOutput, build_table, changed_keys, check_vector, did_you_mean,
+                         spec, suggest)
 
 try:
     import tomllib
@@ -22,89 +22,66 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 
-def _spec(default=dataclasses.MISSING, *, doc="", choices=None, positive=False, minimum=None,
-          maximum=None, length=None, items="number", direction=False):
-    """A field with its validation rules kept next to its default. A list field's `items` are numbers, bools
-    or strs; a `direction` is a list of numbers that must not be all zero."""
-    meta = dict(doc=doc, choices=choices, positive=positive, minimum=minimum, maximum=maximum,
-                length=length, items=items, direction=direction)
-    if isinstance(default, list):
-        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
-    return field(default=default, metadata=meta)
-
-
-@dataclass(frozen=True, kw_only=True)
-class CaseInfo:
-    name: str = _spec(doc="case name, used in output")
-    dim: int = _spec(choices=(2, 3), doc="2 or 3 space dimensions")
-    description: str = _spec("", doc="one line shown by psph --list")
-    validation: str = _spec("none", choices=("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break",
-                                             "cavity", "channel", "wind_tunnel", "turek_hron_cfd", "turek_hron_csm1",
-                                             "turek_hron_csm2", "turek_hron_csm3", "cantilever_elastica",
-                                             "hencky_membrane", "quasi_flexible_static", "energy_balance"),
-                            doc="which reference the run is checked against")
-
-
 @dataclass(frozen=True, kw_only=True)
 class Domain:
-    min: tuple = _spec(doc="lower corner of the domain, m")
-    max: tuple = _spec(doc="upper corner of the domain, m")
-    periodic: tuple = _spec([], items="bool", doc="per axis: true to wrap; empty means none")
-    slab_axis: int = _spec(-1, minimum=-1, maximum=2, doc="axis cut into slabs across MPI ranks (-1: the longest)")
+    min: tuple = spec(doc="lower corner of the domain, m")
+    max: tuple = spec(doc="upper corner of the domain, m")
+    periodic: tuple = spec([], items="bool", doc="per axis: true to wrap; empty means none")
+    slab_axis: int = spec(-1, minimum=-1, maximum=2, doc="axis cut into slabs across MPI ranks (-1: the longest)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Block:
     """A box on the particle lattice: fluid or wall particles fill [min, max)."""
-    min: tuple = _spec(doc="lower corner, m")
-    max: tuple = _spec(doc="upper corner, m")
-    velocity: tuple = _spec([], doc="initial (fluid) velocity, m/s")
+    min: tuple = spec(doc="lower corner, m")
+    max: tuple = spec(doc="upper corner, m")
+    velocity: tuple = spec([], doc="initial (fluid) velocity, m/s")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Fluid:
-    rho0: float = _spec(positive=True, minimum=1e-6, maximum=1e6, doc="reference density, kg/m^3")
-    nu: float = _spec(0.0, minimum=0.0, doc="kinematic viscosity, m^2/s")
-    gravity: tuple = _spec([], doc="body force per unit mass, m/s^2 (empty = none)")
-    hydrostatic_start: bool = _spec(False, doc="start from hydrostatic pressure")
-    free_surface_height: float = _spec(math.nan, doc="height of the free surface for the hydrostatic "
-                                                     "start along -gravity, m (default: top of the fluid)")
-    max_speed: float = _spec(0.0, minimum=0.0, doc="expected peak flow speed for the sound-speed check, m/s "
-                                                  "(0 = estimate from free fall, initial and wall velocities)")
-    initial_flow: str = _spec("rest", choices=("rest", "taylor_green", "inflow"),
-                              doc="analytic initial field; 'inflow': the first inlet's velocity profile everywhere "
-                                  "(a channel started as if its flow had always run)")
-    jitter: float = _spec(0.0, minimum=0.0, maximum=0.4, doc="displace fluid particles at random by up to this "
-                                                            "fraction of dp per axis (a disordered start; fixed seed)")
-    blocks: tuple = _spec(doc="[[fluid.blocks]] tables")
+    rho0: float = spec(positive=True, minimum=1e-6, maximum=1e6, doc="reference density, kg/m^3")
+    nu: float = spec(0.0, minimum=0.0, doc="kinematic viscosity, m^2/s")
+    gravity: tuple = spec([], doc="body force per unit mass, m/s^2 (empty = none)")
+    hydrostatic_start: bool = spec(False, doc="start from hydrostatic pressure")
+    free_surface_height: float = spec(math.nan, doc="height of the free surface for the hydrostatic "
+                                                    "start along -gravity, m (default: top of the fluid)")
+    max_speed: float = spec(0.0, minimum=0.0, doc="expected peak flow speed for the sound-speed check, m/s "
+                                                 "(0 = estimate from free fall, initial and wall velocities)")
+    initial_flow: str = spec("rest", choices=("rest", "taylor_green", "inflow"),
+                             doc="analytic initial field; 'inflow': the first inlet's velocity profile everywhere "
+                                 "(a channel started as if its flow had always run)")
+    jitter: float = spec(0.0, minimum=0.0, maximum=0.4, doc="displace fluid particles at random by up to this "
+                                                           "fraction of dp per axis (a disordered start; fixed seed)")
+    blocks: tuple = spec(doc="[[fluid.blocks]] tables", tables=Block)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Wall:
     """Boundary particles: `box` is a tank shell around [min, max]; `block` a slab with a given face (or, without
     one, standing free in the fluid); `disk` a filled disk (3D: a cylinder along z) the fluid may cover."""
-    type: str = _spec(choices=("box", "block", "disk"), doc="box (tank around min..max), block or disk")
-    min: tuple = _spec([], doc="box: inner lower corner; block: lower corner, m")
-    max: tuple = _spec([], doc="box: inner upper corner; block: upper corner, m")
-    layers: int = _spec(3, minimum=1, doc="particle layers of a box wall")
-    open_sides: tuple = _spec([], items="str", doc="box sides without wall, e.g. ['+y']")
-    normal: tuple = _spec([], direction=True, doc="block: unit normal of its fluid-facing face (empty: every "
-                                                  "face faces fluid, mDBC mirrors across the nearest one)")
-    centre: tuple = _spec([], doc="disk: its centre, m (3D: the middle of the cylinder's axis, along z)")
-    radius: float = _spec(0.0, minimum=0.0, doc="disk: radius, m")
-    length: float = _spec(0.0, minimum=0.0, doc="3D disk: the cylinder's length along z, m")
-    body: str = _spec("", doc="the [[bodies]] name this wall belongs to: the fluid's force on it is reported "
-                              "('' = none)")
-    velocity: tuple = _spec([], doc="constant wall velocity, m/s")
-    amplitude: tuple = _spec([], doc="oscillation amplitude per axis, m: x = x0 + A sin(2 pi f t)")
-    frequency: float = _spec(0.0, minimum=0.0, doc="oscillation frequency, Hz")
-    surface_velocity: tuple = _spec([], doc="velocity of the wall's surface along itself, m/s, while its "
-                                            "particles stay in place (a lid, a conveyor)")
-    surface_rotation: float = _spec(0.0, doc="the surface turns at this rate, rad/s, about rotation_centre "
-                                             "(a rotating cylinder), the particles staying in place")
-    rotation_centre: tuple = _spec([], doc="a point on the axis of surface_rotation, m")
-    rotation_axis: tuple = _spec([], direction=True, doc="3D: direction of the axis of surface_rotation "
-                                                         "(right-handed; 2D turns about z)")
+    type: str = spec(choices=("box", "block", "disk"), doc="box (tank around min..max), block or disk")
+    min: tuple = spec([], doc="box: inner lower corner; block: lower corner, m")
+    max: tuple = spec([], doc="box: inner upper corner; block: upper corner, m")
+    layers: int = spec(3, minimum=1, doc="particle layers of a box wall")
+    open_sides: tuple = spec([], items="str", doc="box sides without wall, e.g. ['+y']")
+    normal: tuple = spec([], direction=True, doc="block: unit normal of its fluid-facing face (empty: every "
+                                                 "face faces fluid, mDBC mirrors across the nearest one)")
+    centre: tuple = spec([], doc="disk: its centre, m (3D: the middle of the cylinder's axis, along z)")
+    radius: float = spec(0.0, minimum=0.0, doc="disk: radius, m")
+    length: float = spec(0.0, minimum=0.0, doc="3D disk: the cylinder's length along z, m")
+    body: str = spec("", doc="the [[bodies]] name this wall belongs to: the fluid's force on it is reported "
+                             "('' = none)")
+    velocity: tuple = spec([], doc="constant wall velocity, m/s")
+    amplitude: tuple = spec([], doc="oscillation amplitude per axis, m: x = x0 + A sin(2 pi f t)")
+    frequency: float = spec(0.0, minimum=0.0, doc="oscillation frequency, Hz")
+    surface_velocity: tuple = spec([], doc="velocity of the wall's surface along itself, m/s, while its "
+                                           "particles stay in place (a lid, a conveyor)")
+    surface_rotation: float = spec(0.0, doc="the surface turns at this rate, rad/s, about rotation_centre "
+                                            "(a rotating cylinder), the particles staying in place")
+    rotation_centre: tuple = spec([], doc="a point on the axis of surface_rotation, m")
+    rotation_axis: tuple = spec([], direction=True, doc="3D: direction of the axis of surface_rotation "
+                                                        "(right-handed; 2D turns about z)")
 
     @property
     def moving(self) -> bool:
@@ -122,15 +99,15 @@ class Body:
     """A body: the walls whose `body` names it. The force and moment the fluid exerts on it are reported each
     step (psph.forces), with drag and lift coefficients C = 2 F / (rho U^2 D) (3D: / (rho U^2 A)) when the
     references are given."""
-    name: str = _spec(doc="body name: walls name it in their `body` key, and it begins its time-series columns "
-                          "(letters, digits and '_')")
-    moment_centre: tuple = _spec(doc="the point the moment is taken about, m")
-    reference_speed: float = _spec(0.0, minimum=0.0, doc="U of the coefficients, m/s (0 = no coefficients)")
-    reference_length: float = _spec(0.0, minimum=0.0, doc="2D: D of the coefficients, m (a cylinder's diameter)")
-    reference_area: float = _spec(0.0, minimum=0.0, doc="3D: A of the coefficients, m^2 (a frontal or plan area)")
-    reference_density: float = _spec(0.0, minimum=0.0, doc="rho of the coefficients, kg/m^3 (0 = fluid.rho0)")
-    drag_axis: str = _spec("x", choices=("x", "y", "z"), doc="the axis of the drag force (C_D)")
-    lift_axis: str = _spec("y", choices=("x", "y", "z"), doc="the axis of the lift force (C_L)")
+    name: str = spec(doc="body name: walls name it in their `body` key, and it begins its time-series columns "
+                         "(letters, digits and '_')")
+    moment_centre: tuple = spec(doc="the point the moment is taken about, m")
+    reference_speed: float = spec(0.0, minimum=0.0, doc="U of the coefficients, m/s (0 = no coefficients)")
+    reference_length: float = spec(0.0, minimum=0.0, doc="2D: D of the coefficients, m (a cylinder's diameter)")
+    reference_area: float = spec(0.0, minimum=0.0, doc="3D: A of the coefficients, m^2 (a frontal or plan area)")
+    reference_density: float = spec(0.0, minimum=0.0, doc="rho of the coefficients, kg/m^3 (0 = fluid.rho0)")
+    drag_axis: str = spec("x", choices=("x", "y", "z"), doc="the axis of the drag force (C_D)")
+    lift_axis: str = spec("y", choices=("x", "y", "z"), doc="the axis of the lift force (C_L)")
 
     @property
     def coefficients(self) -> bool:
@@ -140,74 +117,62 @@ class Body:
 
 @dataclass(frozen=True, kw_only=True)
 class Numerics:
-    dp: float = _spec(positive=True, doc="particle spacing, m")
-    kernel: str = _spec("wendland", choices=("wendland", "cubic"), doc="smoothing kernel")
-    coefh: float = _spec(1.2, positive=True, doc="h = coefh * sqrt(dim) * dp (h_rule = sqrt_dim)")
-    h_rule: str = _spec("sqrt_dim", choices=("sqrt_dim", "plain"), doc="sqrt_dim: h = coefh sqrt(dim) dp; "
-                                                                      "plain: h = coefh dp")
-    sound_speed: float = _spec(positive=True, doc="reference speed of sound c0, m/s")
-    gamma: float = _spec(7.0, minimum=1.0, maximum=20.0, doc="Tait exponent (7 for water and air in WCSPH)")
-    background_pressure: float = _spec(0.0, minimum=0.0, doc="added to the Tait pressure, Pa")
-    cfl: float = _spec(0.2, positive=True, maximum=1.0, doc="Courant number")
-    eta: float = _spec(0.1, positive=True, maximum=0.5, doc="eta / h, regularising 1 / (r^2 + eta^2) in pair terms "
-                                                         "(smaller: less bias in the viscous operator)")
-    dt_fixed: float = _spec(0.0, minimum=0.0, doc="fixed time step, s (0 = variable)")
-    integrator: str = _spec("symplectic", choices=("symplectic", "verlet"), doc="time integrator")
-    verlet_euler_every: int = _spec(40, minimum=1, doc="Verlet: an Euler step every N steps")
-    viscosity: str = _spec("artificial", choices=("none", "artificial", "laminar"), doc="viscosity model")
-    alpha: float = _spec(0.01, minimum=0.0, maximum=1.0, doc="artificial viscosity coefficient (0.01 to 0.1 usual)")
-    sps: bool = _spec(False, doc="Smagorinsky sub-particle-scale turbulence (with laminar viscosity)")
-    sps_cs: float = _spec(0.12, positive=True, doc="Smagorinsky constant")
-    sps_ci: float = _spec(0.0066, minimum=0.0, doc="Blin constant")
-    density_diffusion: str = _spec("fourtakas", choices=("none", "molteni", "fourtakas"),
-                                   doc="delta-SPH density diffusion")
-    delta: float = _spec(0.1, minimum=0.0, maximum=1.0, doc="delta-SPH coefficient (0.1 usual)")
-    shifting: str = _spec("none", choices=("none", "fickian", "delta_plus"),
-                          doc="particle shifting: fickian dr = -A h |v| dt grad C (Lind et al. 2012, DualSPHysics); "
-                              "delta_plus dr = -A CFL Ma (2h)^2 grad C (Sun et al. 2017), Ma = fluid.max_speed / c0")
-    shifting_coef: float = _spec(0.0, minimum=0.0, doc="shifting coefficient A (0 = the mode's default: fickian 2, "
-                                                       "as DualSPHysics; delta_plus 4, measured on Taylor-Green)")
-    shifting_surface: float = _spec(0.0, minimum=0.0, doc="no shifting where div r is below this "
-                                                         "(free surface; 0 = dim - 0.5)")
-    boundary: str = _spec("dbc", choices=("dbc", "mdbc"), doc="wall boundary condition")
-    no_slip: bool = _spec(False, doc="mDBC: no-slip walls (the viscous terms see a wall velocity, see no_slip_rule)")
-    no_slip_rule: str = _spec("mirror", choices=("mirror", "quadratic"),
-                              doc="with no_slip: mirror: v_b = 2 v_wall - v_g (DualSPHysics), exact for a linear profile; "
-                                  "quadratic: a quadratic fit at the ghost node continued through the wall "
-                                  "velocity, exact for a quadratic profile (psph.physics.walls)")
-    density_band: tuple = _spec([0.8, 1.25], length=2, doc="stop if rho/rho0 leaves this band")
-    dt_floor: float = _spec(1e-4, positive=True, maximum=0.5,
-                            doc="stop if dt falls below this fraction of the first dt")
-    cell_split: int = _spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")
-    precision: str = _spec("float64", choices=("float64", "float32"),
-                           doc="arithmetic of the pair kernel: float32 computes each pair's terms and each SIMD "
-                               "lane's partial sums in single precision (faster: see the README); the lanes' "
-                               "totals, the state, the mDBC wall kernel and the integration stay float64")
-
-
-@dataclass(frozen=True, kw_only=True)
-class RunOutput:
-    """What a run writes and how often: shared by fluid and structure-only cases."""
-    steps: int = _spec(0, minimum=0, doc="run exactly this many steps instead (0 = until t_end)")
-    output_interval: float = _spec(0.0, minimum=0.0, doc="simulated seconds between snapshots "
-                                                        "(0 = t_end / 10)")
-    series_interval: float = _spec(0.0, minimum=0.0, doc="simulated seconds between time-series rows "
-                                                        "(0 = every step)")
-    vtu: bool = _spec(True, doc="write ParaView .vtu snapshots")
-    progress_interval: float = _spec(5.0, positive=True, doc="wall seconds between progress lines")
+    dp: float = spec(positive=True, doc="particle spacing, m")
+    kernel: str = spec("wendland", choices=("wendland", "cubic"), doc="smoothing kernel")
+    coefh: float = spec(1.2, positive=True, doc="h = coefh * sqrt(dim) * dp (h_rule = sqrt_dim)")
+    h_rule: str = spec("sqrt_dim", choices=("sqrt_dim", "plain"), doc="sqrt_dim: h = coefh sqrt(dim) dp; "
+                                                                     "plain: h = coefh dp")
+    sound_speed: float = spec(positive=True, doc="reference speed of sound c0, m/s")
+    gamma: float = spec(7.0, minimum=1.0, maximum=20.0, doc="Tait exponent (7 for water and air in WCSPH)")
+    background_pressure: float = spec(0.0, minimum=0.0, doc="added to the Tait pressure, Pa")
+    cfl: float = spec(0.2, positive=True, maximum=1.0, doc="Courant number")
+    eta: float = spec(0.1, positive=True, maximum=0.5, doc="eta / h, regularising 1 / (r^2 + eta^2) in pair terms "
+                                                        "(smaller: less bias in the viscous operator)")
+    dt_fixed: float = spec(0.0, minimum=0.0, doc="fixed time step, s (0 = variable)")
+    integrator: str = spec("symplectic", choices=("symplectic", "verlet"), doc="time integrator")
+    verlet_euler_every: int = spec(40, minimum=1, doc="Verlet: an Euler step every N steps")
+    viscosity: str = spec("artificial", choices=("none", "artificial", "laminar"), doc="viscosity model")
+    alpha: float = spec(0.01, minimum=0.0, maximum=1.0, doc="artificial viscosity coefficient (0.01 to 0.1 usual)")
+    sps: bool = spec(False, doc="Smagorinsky sub-particle-scale turbulence (with laminar viscosity)")
+    sps_cs: float = spec(0.12, positive=True, doc="Smagorinsky constant")
+    sps_ci: float = spec(0.0066, minimum=0.0, doc="Blin constant")
+    density_diffusion: str = spec("fourtakas", choices=("none", "molteni", "fourtakas"),
+                                  doc="delta-SPH density diffusion")
+    delta: float = spec(0.1, minimum=0.0, maximum=1.0, doc="delta-SPH coefficient (0.1 usual)")
+    shifting: str = spec("none", choices=("none", "fickian", "delta_plus"),
+                         doc="particle shifting: fickian dr = -A h |v| dt grad C (Lind et al. 2012, DualSPHysics); "
+                             "delta_plus dr = -A CFL Ma (2h)^2 grad C (Sun et al. 2017), Ma = fluid.max_speed / c0")
+    shifting_coef: float = spec(0.0, minimum=0.0, doc="shifting coefficient A (0 = the mode's default: fickian 2, "
+                                                      "as DualSPHysics; delta_plus 4, measured on Taylor-Green)")
+    shifting_surface: float = spec(0.0, minimum=0.0, doc="no shifting where div r is below this "
+                                                        "(free surface; 0 = dim - 0.5)")
+    boundary: str = spec("dbc", choices=("dbc", "mdbc"), doc="wall boundary condition")
+    no_slip: bool = spec(False, doc="mDBC: no-slip walls (the viscous terms see a wall velocity, see no_slip_rule)")
+    no_slip_rule: str = spec("mirror", choices=("mirror", "quadratic"),
+                             doc="with no_slip: mirror: v_b = 2 v_wall - v_g (DualSPHysics), exact for a linear profile; "
+                                 "quadratic: a quadratic fit at the ghost node continued through the wall "
+                                 "velocity, exact for a quadratic profile (psph.physics.walls)")
+    density_band: tuple = spec([0.8, 1.25], length=2, doc="stop if rho/rho0 leaves this band")
+    dt_floor: float = spec(1e-4, positive=True, maximum=0.5,
+                           doc="stop if dt falls below this fraction of the first dt")
+    cell_split: int = spec(2, minimum=1, maximum=8, doc="neighbour cells per kernel support along each axis")
+    precision: str = spec("float64", choices=("float64", "float32"),
+                          doc="arithmetic of the pair kernel: float32 computes each pair's terms and each SIMD "
+                              "lane's partial sums in single precision (faster: see the README); the lanes' "
+                              "totals, the state, the mDBC wall kernel and the integration stay float64")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Run(RunOutput):
-    t_end: float = _spec(positive=True, doc="simulated end time, s")
-    checkpoint_interval: float = _spec(300.0, minimum=0.0, doc="wall seconds between checkpoints, each written "
-                                                              "atomically over the last (0 = only at the end "
-                                                              "or on a stop)")
-    rebalance_threshold: float = _spec(0.1, positive=True, doc="MPI: re-cut the slabs when the busiest rank owns "
-                                                                "this fraction more work than the mean (boundary "
-                                                                "particles weigh 0.25)")
-    pictures: bool = _spec(True, doc="draw PNGs at the end of the run (pictures/): the comparison with the "
-                                     "case's reference and a few particle snapshots")
+    t_end: float = spec(positive=True, doc="simulated end time, s")
+    checkpoint_interval: float = spec(300.0, minimum=0.0, doc="wall seconds between checkpoints, each written "
+                                                             "atomically over the last (0 = only at the end "
+                                                             "or on a stop)")
+    rebalance_threshold: float = spec(0.1, positive=True, doc="MPI: re-cut the slabs when the busiest rank owns "
+                                                               "this fraction more work than the mean (boundary "
+                                                               "particles weigh 0.25)")
+    pictures: bool = spec(True, doc="draw PNGs at the end of the run (pictures/): the comparison with the "
+                                    "case's reference and a few particle snapshots")
 
 
 PROBE_QUANTITIES = ("pressure", "velocity", "density", "elevation")
@@ -218,16 +183,16 @@ MAX_PROBE_POINTS = 100_000  # per probe set: a profile or a gauge array, not a f
 class Probe:
     """A probe set: quantities interpolated from the fluid at points (and along a line) over time, written as
     the columns of one CSV (psph.probes)."""
-    name: str = _spec(doc="probe set: names its file OUT/probes/NAME.csv (letters, digits, '_', '-', '.')")
-    quantities: tuple = _spec(items="str", doc="probe quantities at each point: any of " + ", ".join(
+    name: str = spec(doc="probe set: names its file OUT/probes/NAME.csv (letters, digits, '_', '-', '.')")
+    quantities: tuple = spec(items="str", doc="probe quantities at each point: any of " + ", ".join(
         map(repr, PROBE_QUANTITIES)) + " (elevation: the free surface above the point's horizontal position)")
-    points: tuple = _spec([], items="point", doc="probe points, m: [[x, y], ...] (3D: [x, y, z])")
-    line_start: tuple = _spec([], doc="probe line (a profile): its first point, m")
-    line_end: tuple = _spec([], doc="probe line: its last point, m")
-    line_points: int = _spec(0, minimum=0, maximum=MAX_PROBE_POINTS,
-                             doc="probe line: points from line_start to line_end, both included (at least 2)")
-    interval: float = _spec(0.0, minimum=0.0, doc="probe rows: at t = 0 and at the first step at or past each "
-                                                 "multiple of this, s (0 = every step)")
+    points: tuple = spec([], items="point", doc="probe points, m: [[x, y], ...] (3D: [x, y, z])")
+    line_start: tuple = spec([], doc="probe line (a profile): its first point, m")
+    line_end: tuple = spec([], doc="probe line: its last point, m")
+    line_points: int = spec(0, minimum=0, maximum=MAX_PROBE_POINTS,
+                            doc="probe line: points from line_start to line_end, both included (at least 2)")
+    interval: float = spec(0.0, minimum=0.0, doc="probe rows: at t = 0 and at the first step at or past each "
+                                                "multiple of this, s (0 = every step)")
 
     @property
     def locations(self) -> tuple:
@@ -247,20 +212,20 @@ ZONE_FACES = ("-x", "+x", "-y", "+y", "-z", "+z")
 class Zone:
     """An open boundary: a buffer box of particles on one side of the fluid (psph.zones). Its face is
     the side of the fluid it lies on; the plane between the box and the fluid is the box's side facing the fluid."""
-    face: str = _spec(choices=ZONE_FACES, doc="the side of the fluid the zone lies on: '-x' is an inlet feeding "
-                                              "+x, or an outlet taking fluid out along -x")
-    min: tuple = _spec(doc="lower corner of the buffer box, m")
-    max: tuple = _spec(doc="upper corner of the buffer box, m: at least a kernel support 2h thick along the face "
-                           "axis; the buffer is the layers of particles filling 2h next to the fluid")
-    velocity: str = _spec("uniform", choices=("uniform", "parabolic", "extrapolated"),
-                          doc="uniform or parabolic (mean speed `speed`, zero on the box's sides across the flow "
-                              "that are not periodic), or extrapolated from the fluid")
-    speed: float = _spec(0.0, doc="mean speed through the face, m/s, positive along the flow (into the fluid at "
-                                  "an inlet, out at an outlet)")
-    ramp_time: float = _spec(0.0, minimum=0.0, doc="the speed rises as (1 - cos(pi t / T)) / 2 over this time, s "
-                                                   "(0: at once)")
-    density: str = _spec("extrapolated", choices=("extrapolated", "fixed"),
-                         doc="the buffer's density: extrapolated from the fluid, or fixed at rho0")
+    face: str = spec(choices=ZONE_FACES, doc="the side of the fluid the zone lies on: '-x' is an inlet feeding "
+                                             "+x, or an outlet taking fluid out along -x")
+    min: tuple = spec(doc="lower corner of the buffer box, m")
+    max: tuple = spec(doc="upper corner of the buffer box, m: at least a kernel support 2h thick along the face "
+                          "axis; the buffer is the layers of particles filling 2h next to the fluid")
+    velocity: str = spec("uniform", choices=("uniform", "parabolic", "extrapolated"),
+                         doc="uniform or parabolic (mean speed `speed`, zero on the box's sides across the flow "
+                             "that are not periodic), or extrapolated from the fluid")
+    speed: float = spec(0.0, doc="mean speed through the face, m/s, positive along the flow (into the fluid at "
+                                 "an inlet, out at an outlet)")
+    ramp_time: float = spec(0.0, minimum=0.0, doc="the speed rises as (1 - cos(pi t / T)) / 2 over this time, s "
+                                                  "(0: at once)")
+    density: str = spec("extrapolated", choices=("extrapolated", "fixed"),
+                        doc="the buffer's density: extrapolated from the fluid, or fixed at rho0")
 
     @property
     def axis(self) -> int:
@@ -275,17 +240,17 @@ class Zone:
 @dataclass(frozen=True, kw_only=True)
 class Inlet(Zone):
     """An inlet: particles enter the fluid at the imposed velocity, and new ones are made behind them."""
-    speed: float = _spec(doc="mean inflow speed, m/s (into the fluid)")
+    speed: float = spec(doc="mean inflow speed, m/s (into the fluid)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Outlet(Zone):
     """An outlet: fluid that crosses its plane becomes buffer, and is deleted past the box's far side."""
-    velocity: str = _spec("extrapolated", choices=("uniform", "parabolic", "extrapolated"),
-                          doc="extrapolated from the fluid (the default), or imposed: uniform or parabolic")
-    density: str = _spec("fixed", choices=("extrapolated", "fixed"),
-                         doc="the buffer's density: fixed at rho0 (the default: zero pressure at the outlet), "
-                             "or extrapolated from the fluid")
+    velocity: str = spec("extrapolated", choices=("uniform", "parabolic", "extrapolated"),
+                         doc="extrapolated from the fluid (the default), or imposed: uniform or parabolic")
+    density: str = spec("fixed", choices=("extrapolated", "fixed"),
+                        doc="the buffer's density: fixed at rho0 (the default: zero pressure at the outlet), "
+                            "or extrapolated from the fluid")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -321,141 +286,9 @@ class Case:
 
 SECTIONS = {"case": CaseInfo, "domain": Domain, "fluid": Fluid, "numerics": Numerics, "run": Run}
 LISTS = {"walls": Wall, "probes": Probe, "inlets": Inlet, "outlets": Outlet, "bodies": Body}
-NESTED_LISTS = {(Fluid, "blocks"): Block}
-
-
-def _suggest(key, known):
-    known = [str(k) for k in known]
-    near = difflib.get_close_matches(str(key), known, n=1)
-    return f"did you mean '{near[0]}'?" if near else "known keys: " + ", ".join(sorted(known))
-
-
-def _check_value(path, value, hint, meta):
-    origin = get_origin(hint) or hint
-    if origin is bool:
-        if not isinstance(value, bool):
-            raise CaseError(path, f"expected true or false, got {value!r}")
-    elif origin is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise CaseError(path, f"expected a whole number, got {value!r}")
-        if abs(value) > MAX_COUNT:
-            raise CaseError(path, f"a number of {len(str(abs(value)))} digits is beyond any count a run can reach "
-                                  f"(at most {MAX_COUNT:.0e})")
-    elif origin is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise CaseError(path, f"expected a number, got {value!r}",
-                            "write numbers without quotes or units, in SI units")
-        value = _finite(path, value)
-    elif origin is str:
-        if not isinstance(value, str):
-            raise CaseError(path, f"expected a string, got {value!r}")
-    elif origin is tuple:
-        value = _check_list(path, value, meta)
-    if meta.get("choices") and value not in meta["choices"]:
-        choices = [str(c) for c in meta["choices"]]
-        near = difflib.get_close_matches(str(value), choices, n=1)
-        raise CaseError(path, f"{value!r} is not one of {', '.join(map(repr, meta['choices']))}",
-                        f"did you mean {near[0]!r}?" if near else "")
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        if meta.get("positive") and not value > 0:
-            raise CaseError(path, f"must be positive, got {value!r}")
-        if meta.get("minimum") is not None and value < meta["minimum"]:
-            raise CaseError(path, f"must be at least {meta['minimum']}, got {value!r}")
-        if meta.get("maximum") is not None and value > meta["maximum"]:
-            raise CaseError(path, f"must be at most {meta['maximum']}, got {value!r}")
-    if meta.get("length") and len(value) != meta["length"]:
-        raise CaseError(path, f"expected {meta['length']} values, got {len(value)}")
-    return value
-
-
-ITEM_KINDS = {"number": "numbers", "bool": "true/false values", "str": "strings",
-              "point": "points (each a list of numbers)"}
-# No quantity of a case is meaningful beyond these; past them the derived quantities (c0^2 rho0, cell counts,
-# step counts) overflow or stop the run in ways that look like physics.
-MAX_MAGNITUDE = 1e100
-MAX_COUNT = 10 ** 12
-
-
-def _finite(path, value) -> float:
-    try:
-        x = float(value)
-    except OverflowError:
-        x = math.inf
-    if not math.isfinite(x):
-        raise CaseError(path, f"expected a finite number, got {value!r}" if not isinstance(value, int)
-                        else "expected a finite number, got a number too large for a float")
-    if abs(x) > MAX_MAGNITUDE:
-        raise CaseError(path, f"{x:g} is beyond any meaningful value (|x| <= {MAX_MAGNITUDE:g})",
-                        "write it in SI units")
-    return x
-
-
-def _is_item(x, kind) -> bool:
-    if kind == "bool":
-        return isinstance(x, bool)
-    if kind == "str":
-        return isinstance(x, str)
-    if kind == "point":
-        return isinstance(x, list) and all(_is_item(c, "number") for c in x)
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-def _check_list(path, value, meta) -> tuple:
-    """A list of the field's item kind (finite numbers unless told otherwise); a direction is not all zeros."""
-    kind = meta.get("items", "number")
-    if not isinstance(value, list):
-        raise CaseError(path, f"expected a list of {ITEM_KINDS[kind]}, got {value!r}")
-    bad = [x for x in value if not _is_item(x, kind)]
-    if kind == "number" and not bad:
-        value = [_finite(path, x) for x in value]
-    if kind == "point" and not bad:
-        value = [tuple(_finite(path, c) for c in x) for x in value]
-    if bad:
-        raise CaseError(path, f"expected a list of {'finite ' if kind == 'number' else ''}{ITEM_KINDS[kind]}, "
-                              f"got {bad[0]!r} in {value!r}")
-    if meta.get("direction") and value and not any(value):
-        raise CaseError(path, f"is a direction and cannot be all zeros, got {value!r}",
-                        "give a non-zero vector, e.g. [1.0, 0.0, 0.0]")
-    return tuple(value)
-
-
-def _build(cls, table, path):
-    """Turn one TOML table into a frozen dataclass, naming the first offending key."""
-    if not isinstance(table, dict):
-        raise CaseError(path, f"expected a table, got {table!r}")
-    hints = get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    for key in table:
-        if key not in fields:
-            raise CaseError(f"{path}.{key}", "unknown key", _suggest(key, fields))
-    values = {}
-    for name, f in fields.items():
-        key = f"{path}.{name}"
-        if name not in table:
-            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise CaseError(key, "missing", f"add '{name} = ...' to [{path}]: {f.metadata.get('doc', '')}")
-            continue
-        if (cls, name) in NESTED_LISTS:
-            items = table[name]
-            if not isinstance(items, list) or not items:
-                raise CaseError(key, "expected one or more [[" + key + "]] tables")
-            values[name] = tuple(_build(NESTED_LISTS[cls, name], t, f"{key}[{i}]") for i, t in enumerate(items))
-            continue
-        values[name] = _check_value(key, table[name], hints[name], f.metadata)
-    return cls(**values)
-
-
-def _vector(path, v, dim, allow_empty=True):
-    if allow_empty and len(v) == 0:
-        return
-    if len(v) != dim or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                and math.isfinite(x) for x in v):
-        raise CaseError(path, f"expected {dim} finite numbers (one per axis), got {list(v)!r}")
-
-
 def _check_box(path, lo, hi, dim):
-    _vector(f"{path}.min", lo, dim, allow_empty=False)
-    _vector(f"{path}.max", hi, dim, allow_empty=False)
+    check_vector(f"{path}.min", lo, dim, allow_empty=False)
+    check_vector(f"{path}.max", hi, dim, allow_empty=False)
     for a in range(dim):
         if not hi[a] > lo[a]:
             raise CaseError(f"{path}.max", f"is not above min along axis {a} ({hi[a]} <= {lo[a]})",
@@ -713,11 +546,11 @@ def _validate(case: Case) -> None:
                         "use h of 1.2 to 2.5 dp (coefh = 1.2 with h_rule = 'sqrt_dim' is the default)")
     if case.domain.periodic and len(case.domain.periodic) != dim:
         raise CaseError("domain.periodic", f"expected {dim} true/false values, got {list(case.domain.periodic)}")
-    _vector("fluid.gravity", case.fluid.gravity, dim)
+    check_vector("fluid.gravity", case.fluid.gravity, dim)
     for i, b in enumerate(case.fluid.blocks):
         path = f"fluid.blocks[{i}]"
         _check_box(path, b.min, b.max, dim)
-        _vector(f"{path}.velocity", b.velocity, dim)
+        check_vector(f"{path}.velocity", b.velocity, dim)
         for a in range(dim):
             if b.min[a] < case.domain.min[a] or b.max[a] > case.domain.max[a]:
                 raise CaseError(path, f"lies outside the domain along axis {a}", "enlarge [domain] or move the block")
@@ -731,12 +564,12 @@ def _validate(case: Case) -> None:
         path = f"walls[{i}]"
         _validate_wall_shape(case, path, w)
         for name in ("velocity", "amplitude"):
-            _vector(f"{path}.{name}", getattr(w, name), dim)
+            check_vector(f"{path}.{name}", getattr(w, name), dim)
         if w.amplitude and w.frequency <= 0:
             raise CaseError(f"{path}.frequency", "must be positive when amplitude is set")
         _validate_sliding(case, path, w)
         if w.type == "block":
-            _vector(f"{path}.normal", w.normal, dim)
+            check_vector(f"{path}.normal", w.normal, dim)
             for a in range(dim):
                 if w.max[a] - w.min[a] < num.dp * (1 - 1e-9):
                     raise CaseError(path, f"is thinner than one particle spacing along axis {a}",
@@ -791,7 +624,7 @@ def _validate_wall_shape(case: Case, path: str, w: Wall) -> None:
             raise CaseError(f"{path}.{key}", "has no meaning for a disk", "its centre and radius place it: remove it")
     if not w.centre:
         raise CaseError(f"{path}.centre", "missing", f"add 'centre = [...]' to [{path}]: the disk's centre, m")
-    _vector(f"{path}.centre", w.centre, dim)
+    check_vector(f"{path}.centre", w.centre, dim)
     if w.radius < dp * (1 - 1e-9):
         raise CaseError(f"{path}.radius", f"{w.radius:g} m is less than one particle spacing ({dp:g} m)",
                         "give the disk's radius, at least dp")
@@ -826,7 +659,7 @@ def _check_disk_lattice(case: Case, i: int, w: Wall, j: int, block: Block) -> No
 def _validate_sliding(case: Case, path: str, w: Wall) -> None:
     """A sliding surface moves along itself: tangential to a block's face and to every closed face of a box."""
     dim = case.dim
-    _vector(f"{path}.surface_velocity", w.surface_velocity, dim)
+    check_vector(f"{path}.surface_velocity", w.surface_velocity, dim)
     if w.surface_velocity:
         v = w.surface_velocity
         if w.type == "block":
@@ -843,9 +676,9 @@ def _validate_sliding(case: Case, path: str, w: Wall) -> None:
                                                             "a surface slides along itself",
                                 f"set its {'xyz'[a]} part to 0, or open both {'xyz'[a]} sides")
     if w.surface_rotation:
-        _vector(f"{path}.rotation_centre", w.rotation_centre, dim, allow_empty=False)
+        check_vector(f"{path}.rotation_centre", w.rotation_centre, dim, allow_empty=False)
         if dim == 3:
-            _vector(f"{path}.rotation_axis", w.rotation_axis, 3, allow_empty=False)
+            check_vector(f"{path}.rotation_axis", w.rotation_axis, 3, allow_empty=False)
     if dim == 2 and w.rotation_axis:
         raise CaseError(f"{path}.rotation_axis", "is for 3D cases: a 2D surface turns about z", "remove it")
 
@@ -969,23 +802,6 @@ def _validate_stability(case: Case) -> None:
         raise CaseError("fluid.hydrostatic_start", "needs gravity", "set fluid.gravity or drop hydrostatic_start")
 
 
-def changed_keys(obj, keys) -> list:
-    """The keys of a case section (a dataclass) set away from their defaults; required keys never count."""
-    fields = {f.name: f for f in dataclasses.fields(obj)}
-    changed = []
-    for k in keys:
-        f = fields[k]
-        if f.default is not dataclasses.MISSING:
-            default = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            default = f.default_factory()
-        else:
-            continue   # a key every case sets
-        if getattr(obj, k) != default:
-            changed.append(k)
-    return changed
-
-
 def inert_settings(case: Case) -> list[str]:
     """Keys set away from their defaults that the rest of the case switches off: the run goes on, but the user
     hears that the value is ignored (a typo in a model choice shows up here)."""
@@ -1089,7 +905,7 @@ def _validate_probes(case: Case) -> None:
         _validate_probe_quantities(case, path, pr)
         _validate_probe_line(case, path, pr)
         for k, x in enumerate(pr.points):
-            _vector(f"{path}.points[{k}]", x, case.dim, allow_empty=False)
+            check_vector(f"{path}.points[{k}]", x, case.dim, allow_empty=False)
         if not pr.locations:
             raise CaseError(path, "has no points", "give points = [[x, y], ...] or line_start, line_end and "
                                                    "line_points")
@@ -1109,9 +925,8 @@ def _validate_probe_quantities(case: Case, path: str, pr: Probe) -> None:
         raise CaseError(f"{path}.quantities", "is empty", f"name one or more of {', '.join(PROBE_QUANTITIES)}")
     for q in pr.quantities:
         if q not in PROBE_QUANTITIES:
-            near = difflib.get_close_matches(q, PROBE_QUANTITIES, n=1)
             raise CaseError(f"{path}.quantities", f"{q!r} is not one of {', '.join(map(repr, PROBE_QUANTITIES))}",
-                            f"did you mean {near[0]!r}?" if near else "")
+                            did_you_mean(q, PROBE_QUANTITIES))
     if len(set(pr.quantities)) < len(pr.quantities):
         raise CaseError(f"{path}.quantities", f"names a quantity twice ({list(pr.quantities)})", "name each once")
     if "elevation" in pr.quantities and not any(case.gravity):
@@ -1124,8 +939,8 @@ def _validate_probe_line(case: Case, path: str, pr: Probe) -> None:
         if pr.line_points:
             raise CaseError(f"{path}.line_points", "is set without a line", "add line_start and line_end")
         return
-    _vector(f"{path}.line_start", pr.line_start, case.dim, allow_empty=False)
-    _vector(f"{path}.line_end", pr.line_end, case.dim, allow_empty=False)
+    check_vector(f"{path}.line_start", pr.line_start, case.dim, allow_empty=False)
+    check_vector(f"{path}.line_end", pr.line_end, case.dim, allow_empty=False)
     if pr.line_points < 2:
         raise CaseError(f"{path}.line_points", f"a line needs at least 2 points, got {pr.line_points}",
                         "set line_points (both ends included)")
@@ -1151,15 +966,14 @@ def _validate_bodies(case: Case) -> None:
     coefficients need; each wall's body one of them."""
     for i, w in enumerate(case.walls):
         if w.body and w.body not in {b.name for b in case.bodies}:
-            near = difflib.get_close_matches(w.body, [b.name for b in case.bodies], n=1)
             raise CaseError(f"walls[{i}].body", f"{w.body!r} is not a body of [[bodies]]",
-                            f"did you mean {near[0]!r}?" if near else f"add a [[bodies]] table with name = "
-                                                                      f"{w.body!r}, or drop the key")
+                            did_you_mean(w.body, [b.name for b in case.bodies])
+                            or f"add a [[bodies]] table with name = {w.body!r}, or drop the key")
     _check_names(case.bodies, "bodies", BODY_NAME, 60, "it begins the body's time-series columns (NAME_fx, ...): "
                  "use letters, digits and '_', starting with a letter")
     for i, b in enumerate(case.bodies):
         path = f"bodies[{i}]"
-        _vector(f"{path}.moment_centre", b.moment_centre, case.dim, allow_empty=False)
+        check_vector(f"{path}.moment_centre", b.moment_centre, case.dim, allow_empty=False)
         lo, hi = case.domain.min, case.domain.max
         for a in range(case.dim):
             if not lo[a] <= b.moment_centre[a] <= hi[a]:
@@ -1192,29 +1006,36 @@ def _validate_body_references(case: Case, path: str, b: Body) -> None:
         raise CaseError(f"{path}.lift_axis", f"is the drag axis too ({b.drag_axis!r})", "give two different axes")
 
 
+def _solid_config():
+    """psph.solid.config, the structure-only cases' tables: imported here, on first use, and nowhere else in this
+    module, because it loads the FE package and scipy (half a second) that importing the fluid's config skips."""
+    import psph.solid.config
+
+    return psph.solid.config
+
+
 def parse_case(doc: dict):
     """Validate a TOML document (already parsed) into a Case, or a SolidCase when it has a structure section
     ([solid], [membrane] or [wing]) and no [fluid]."""
     if not isinstance(doc, dict):
         raise CaseError("", "a case file must be a TOML document with tables")
-    from psph.solid.config import is_structure_case, parse_solid_case
-
-    if is_structure_case(doc):
-        return parse_solid_case(doc)
+    solid = _solid_config()
+    if solid.is_structure_case(doc):
+        return solid.parse_solid_case(doc)
     allowed = set(SECTIONS) | set(LISTS)
     for key in doc:
         if key not in allowed:
-            raise CaseError(key, "unknown section", _suggest(key, allowed))
+            raise CaseError(key, "unknown section", suggest(key, allowed))
     parts = {}
     for name, cls in SECTIONS.items():
         if name not in doc:
             raise CaseError(f"[{name}]", "missing section", f"add a [{name}] table")
-        parts[name] = _build(cls, doc[name], name)
+        parts[name] = build_table(cls, doc[name], name)
     for name, cls in LISTS.items():   # [[walls]], [[probes]], [[inlets]], [[outlets]], [[bodies]]
         tables = doc.get(name, [])
         if not isinstance(tables, list):
             raise CaseError(name, f"expected [[{name}]] tables")
-        parts[name] = tuple(_build(cls, t, f"{name}[{i}]") for i, t in enumerate(tables))
+        parts[name] = tuple(build_table(cls, t, f"{name}[{i}]") for i, t in enumerate(tables))
     case = Case(**parts)
     _validate(case)
     return case
@@ -1251,7 +1072,7 @@ def apply_overrides(doc: dict, overrides: list[str]) -> dict:
             if k not in node and depth == 0 and k in _optional_sections(doc):
                 node[k] = {}   # a section left to its defaults in the file
             if k not in node:
-                raise CaseError(path, f"unknown section '{k}'", _suggest(k, node))
+                raise CaseError(path, f"unknown section '{k}'", suggest(k, node))
             node = node[k]
             if not isinstance(node, dict):
                 raise CaseError(path, f"'{k}' is not a table")
@@ -1261,9 +1082,8 @@ def apply_overrides(doc: dict, overrides: list[str]) -> dict:
 
 def _optional_sections(doc: dict) -> set:
     """Sections whose keys all have defaults, so a case file may leave them out."""
-    from psph.solid.config import OPTIONAL_SECTIONS, is_structure_case
-
-    return set(OPTIONAL_SECTIONS) if is_structure_case(doc) else set()
+    solid = _solid_config()
+    return set(solid.OPTIONAL_SECTIONS) if solid.is_structure_case(doc) else set()
 
 
 def toml_value(v) -> str:
@@ -1299,12 +1119,11 @@ def dump_toml(doc: dict) -> str:
 
 def describe_defaults() -> str:
     """All keys with their defaults and meaning, for the README and `psph --keys`."""
-    from psph.solid.config import SOLID_SECTIONS
-
+    solid_sections = _solid_config().SOLID_SECTIONS
     lines = []
-    solid_only = [(k, v) for k, v in SOLID_SECTIONS.items() if k not in SECTIONS]
+    solid_only = [(k, v) for k, v in solid_sections.items() if k not in SECTIONS]
     for name, cls in list(SECTIONS.items()) + list(LISTS.items()) + solid_only + [("run (structure-only case)",
-                                                                                   SOLID_SECTIONS["run"])]:
+                                                                                   solid_sections["run"])]:
         lines.append(f"[{name}]")
         for f in dataclasses.fields(cls):
             default = "required" if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING \

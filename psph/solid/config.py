@@ -5,7 +5,7 @@ A case file without [fluid] holds exactly one structure section:
     [membrane]  a flat film clamped on its edge under a uniform pressure (dim = 3): Hencky's membranes;
     [wing]      a wing from a planform preset or a mesh file (dim = 3): the FE wing (film on rods) or the
                 quasi-flexible wing (rigid panels on springs, with [springs]), driven by [flapping] if given;
-plus [case], [solid_numerics] and [run]. It shares the key checking of psph.config.
+plus [case], [solid_numerics] and [run], declared and read with psph.schema as the fluid's tables are.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from psph.config import CaseInfo, RunOutput, _build, _spec, _suggest, _vector, changed_keys
 from psph.errors import CaseError
+from psph.schema import CaseInfo, RunOutput, build_table, changed_keys, check_vector, spec, suggest
 from psph.solid.integrate import NewtonSettings
 from psph.solid.materials import Film, Rod
 from psph.solid.wing import WING_PRESETS
@@ -24,24 +24,24 @@ WING_MESH_SUFFIXES = (".msh", ".vtu", ".vtk", ".stl", ".obj", ".ply", ".off", ".
 
 @dataclass(frozen=True, kw_only=True)
 class Solid:
-    model: str = _spec("continuum", choices=("continuum", "beam"),
-                       doc="continuum: nine-node plane-strain elements; beam: corotational Euler-Bernoulli beam "
-                           "elements on the strip's mid-line")
-    geometry: str = _spec(choices=("turek_hron_beam", "cantilever"),
-                          doc="turek_hron_beam: the 0.35 x 0.02 m beam clamped on the cylinder of Turek & Hron "
-                              "(2006); cantilever: a strip from origin, clamped at its left end")
-    origin: tuple = _spec([0.0, 0.0], length=2, doc="cantilever: lower left corner, m")
-    length: float = _spec(1.0, positive=True, doc="cantilever: length along x, m")
-    thickness: float = _spec(0.1, positive=True, doc="cantilever: thickness along y (section height), m")
-    width: float = _spec(1.0, positive=True, doc="beam: section width out of the plane, m (1 = per metre depth)")
-    density: float = _spec(positive=True, doc="kg/m^3")
-    youngs_modulus: float = _spec(positive=True, doc="Pa")
-    poisson_ratio: float = _spec(minimum=0.0, maximum=0.499, doc="Poisson ratio (plane strain)")
-    gravity: tuple = _spec([], doc="body force per unit mass, m/s^2 (empty = none)")
-    tip_load: tuple = _spec([], doc="dead force on the free end (continuum: per metre depth, spread over the end), N")
-    tip_moment: float = _spec(0.0, doc="beam: dead moment on the free end, N m")
-    elements_along: int = _spec(minimum=1, doc="elements along the length")
-    elements_across: int = _spec(2, minimum=1, doc="continuum: nine-node elements across the thickness")
+    model: str = spec("continuum", choices=("continuum", "beam"),
+                      doc="continuum: nine-node plane-strain elements; beam: corotational Euler-Bernoulli beam "
+                          "elements on the strip's mid-line")
+    geometry: str = spec(choices=("turek_hron_beam", "cantilever"),
+                         doc="turek_hron_beam: the 0.35 x 0.02 m beam clamped on the cylinder of Turek & Hron "
+                             "(2006); cantilever: a strip from origin, clamped at its left end")
+    origin: tuple = spec([0.0, 0.0], length=2, doc="cantilever: lower left corner, m")
+    length: float = spec(1.0, positive=True, doc="cantilever: length along x, m")
+    thickness: float = spec(0.1, positive=True, doc="cantilever: thickness along y (section height), m")
+    width: float = spec(1.0, positive=True, doc="beam: section width out of the plane, m (1 = per metre depth)")
+    density: float = spec(positive=True, doc="kg/m^3")
+    youngs_modulus: float = spec(positive=True, doc="Pa")
+    poisson_ratio: float = spec(minimum=0.0, maximum=0.499, doc="Poisson ratio (plane strain)")
+    gravity: tuple = spec([], doc="body force per unit mass, m/s^2 (empty = none)")
+    tip_load: tuple = spec([], doc="dead force on the free end (continuum: per metre depth, spread over the end), N")
+    tip_moment: float = spec(0.0, doc="beam: dead moment on the free end, N m")
+    elements_along: int = spec(minimum=1, doc="elements along the length")
+    elements_across: int = spec(2, minimum=1, doc="continuum: nine-node elements across the thickness")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,88 +49,88 @@ class Membrane:
     """A flat film in z = 0 centred on the origin, its whole edge held, under a uniform pressure along +z. The
     film keeps its hinge bending (a pure membrane has no transverse stiffness when flat, so a static solve could
     not start); the metrics report its share of the energy, which a thin film keeps small."""
-    shape: str = _spec(choices=("square", "disk"), doc="square [-size, size]^2 or disk of radius size")
-    size: float = _spec(positive=True, doc="half side of the square or radius of the disk, m")
-    thickness: float = _spec(positive=True, doc="m")
-    density: float = _spec(1000.0, positive=True, doc="kg/m^3 (lumped masses; no effect on a static analysis)")
-    youngs_modulus: float = _spec(positive=True, doc="Pa")
-    poisson_ratio: float = _spec(minimum=0.0, maximum=0.499, doc="Poisson ratio (plane stress)")
-    pressure: float = _spec(positive=True, doc="uniform pressure, Pa")
-    pressure_load: str = _spec("dead", choices=("dead", "follower"),
-                               doc="dead: along z on the reference area (the load of Foppl's and Hencky's theory); "
-                                   "follower: normal to the deformed film (a gas pressure)")
-    elements: int = _spec(minimum=2, doc="element spacings across the side of the square or along the radius")
+    shape: str = spec(choices=("square", "disk"), doc="square [-size, size]^2 or disk of radius size")
+    size: float = spec(positive=True, doc="half side of the square or radius of the disk, m")
+    thickness: float = spec(positive=True, doc="m")
+    density: float = spec(1000.0, positive=True, doc="kg/m^3 (lumped masses; no effect on a static analysis)")
+    youngs_modulus: float = spec(positive=True, doc="Pa")
+    poisson_ratio: float = spec(minimum=0.0, maximum=0.499, doc="Poisson ratio (plane stress)")
+    pressure: float = spec(positive=True, doc="uniform pressure, Pa")
+    pressure_load: str = spec("dead", choices=("dead", "follower"),
+                              doc="dead: along z on the reference area (the load of Foppl's and Hencky's theory); "
+                                  "follower: normal to the deformed film (a gas pressure)")
+    elements: int = spec(minimum=2, doc="element spacings across the side of the square or along the radius")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Wing:
     """A wing in its own frame (leading edge along +y from the root corner at the origin, film in z = 0)."""
-    preset: str = _spec("", doc="planform preset: " + ", ".join(WING_PRESETS) + " (or give mesh)")
-    mesh: str = _spec("", doc="wing mesh file read with meshio (" + ", ".join(WING_MESH_SUFFIXES[:5]) + " ...): "
-                              "triangles are the film, line cells the rods (a relative path starts from the "
-                              "working directory)")
-    element_size: float = _spec(0.01, positive=True, doc="preset: film element size, m")
-    veins: int = _spec(5, minimum=1, doc="preset: oblique veins between the leading edge and the root")
-    model: str = _spec("fe", choices=("fe", "quasi_flexible"),
-                       doc="fe: film (membrane triangles with bending) on corotational beam rods; quasi_flexible: "
-                           "rigid fan panels on a ball joint at the root, spring-dampers at the vein ends ([springs])")
-    driven: str = _spec("root_rod", choices=("root_rod", "root_corner"), doc="fe: the nodes that follow the drive")
-    film_youngs_modulus: float = _spec(Film.youngs_modulus, positive=True, doc="Pa")
-    film_poisson_ratio: float = _spec(Film.poisson_ratio, minimum=0.0, maximum=0.499, doc="plane stress")
-    film_thickness: float = _spec(Film.thickness, positive=True, doc="m")
-    film_density: float = _spec(Film.density, positive=True, doc="kg/m^3")
-    rod_youngs_modulus: float = _spec(Rod.youngs_modulus, positive=True, doc="fe: Pa")
-    rod_shear_modulus: float = _spec(Rod.shear_modulus, positive=True, doc="fe: Pa")
-    rod_diameter: float = _spec(Rod.diameter, positive=True, doc="fe: solid round section, m")
-    rod_density: float = _spec(Rod.density, positive=True, doc="fe: kg/m^3")
-    gravity: tuple = _spec([], doc="body force per unit mass, m/s^2 (3 values; empty = none)")
-    point_load: tuple = _spec([], doc="dead force on the node nearest load_point, N (3 values)")
-    load_point: tuple = _spec([], doc="reference position of point_load in the wing frame, m (3 values)")
+    preset: str = spec("", doc="planform preset: " + ", ".join(WING_PRESETS) + " (or give mesh)")
+    mesh: str = spec("", doc="wing mesh file read with meshio (" + ", ".join(WING_MESH_SUFFIXES[:5]) + " ...): "
+                             "triangles are the film, line cells the rods (a relative path starts from the "
+                             "working directory)")
+    element_size: float = spec(0.01, positive=True, doc="preset: film element size, m")
+    veins: int = spec(5, minimum=1, doc="preset: oblique veins between the leading edge and the root")
+    model: str = spec("fe", choices=("fe", "quasi_flexible"),
+                      doc="fe: film (membrane triangles with bending) on corotational beam rods; quasi_flexible: "
+                          "rigid fan panels on a ball joint at the root, spring-dampers at the vein ends ([springs])")
+    driven: str = spec("root_rod", choices=("root_rod", "root_corner"), doc="fe: the nodes that follow the drive")
+    film_youngs_modulus: float = spec(Film.youngs_modulus, positive=True, doc="Pa")
+    film_poisson_ratio: float = spec(Film.poisson_ratio, minimum=0.0, maximum=0.499, doc="plane stress")
+    film_thickness: float = spec(Film.thickness, positive=True, doc="m")
+    film_density: float = spec(Film.density, positive=True, doc="kg/m^3")
+    rod_youngs_modulus: float = spec(Rod.youngs_modulus, positive=True, doc="fe: Pa")
+    rod_shear_modulus: float = spec(Rod.shear_modulus, positive=True, doc="fe: Pa")
+    rod_diameter: float = spec(Rod.diameter, positive=True, doc="fe: solid round section, m")
+    rod_density: float = spec(Rod.density, positive=True, doc="fe: kg/m^3")
+    gravity: tuple = spec([], doc="body force per unit mass, m/s^2 (3 values; empty = none)")
+    point_load: tuple = spec([], doc="dead force on the node nearest load_point, N (3 values)")
+    load_point: tuple = spec([], doc="reference position of point_load in the wing frame, m (3 values)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Springs:
     """The quasi-flexible wing's spring-dampers (zero rest length) at the vein ends."""
-    anchor_stiffness: float = _spec(positive=True, doc="each panel corner to the driven rigid wing, N/m")
-    anchor_damping: float = _spec(0.0, minimum=0.0, doc="N s/m")
-    link_stiffness: float = _spec(0.0, minimum=0.0, doc="between the two panels meeting at a vein end, N/m")
-    link_damping: float = _spec(0.0, minimum=0.0, doc="N s/m")
-    areal_density: float = _spec(0.0, minimum=0.0, doc="panel mass per area, kg/m^2 (0 = film density x thickness)")
+    anchor_stiffness: float = spec(positive=True, doc="each panel corner to the driven rigid wing, N/m")
+    anchor_damping: float = spec(0.0, minimum=0.0, doc="N s/m")
+    link_stiffness: float = spec(0.0, minimum=0.0, doc="between the two panels meeting at a vein end, N/m")
+    link_damping: float = spec(0.0, minimum=0.0, doc="N s/m")
+    areal_density: float = spec(0.0, minimum=0.0, doc="panel mass per area, kg/m^2 (0 = film density x thickness)")
 
 
 @dataclass(frozen=True, kw_only=True)
 class Flapping:
     """The drive of the wing root: phi(t) = mean + amplitude / 2 sin(2 pi f t + phase) about the stroke axis."""
-    frequency: float = _spec(12.0, positive=True, doc="Hz")
-    amplitude_deg: float = _spec(75.0, minimum=0.0, maximum=180.0, doc="full stroke, peak to peak, degrees")
-    mean_angle_deg: float = _spec(0.0, minimum=-90.0, maximum=90.0, doc="degrees")
-    angle_of_attack_deg: float = _spec(15.0, minimum=-90.0, maximum=90.0, doc="pitch about the span axis, degrees")
-    phase_deg: float = _spec(0.0, doc="degrees")
-    stroke_axis: tuple = _spec([1.0, 0.0, 0.0], length=3, direction=True, doc="the flap rotates about this axis (wing frame)")
-    pivot: tuple = _spec([0.0, 0.0, 0.0], length=3, doc="a point of the stroke axis, m")
+    frequency: float = spec(12.0, positive=True, doc="Hz")
+    amplitude_deg: float = spec(75.0, minimum=0.0, maximum=180.0, doc="full stroke, peak to peak, degrees")
+    mean_angle_deg: float = spec(0.0, minimum=-90.0, maximum=90.0, doc="degrees")
+    angle_of_attack_deg: float = spec(15.0, minimum=-90.0, maximum=90.0, doc="pitch about the span axis, degrees")
+    phase_deg: float = spec(0.0, doc="degrees")
+    stroke_axis: tuple = spec([1.0, 0.0, 0.0], length=3, direction=True, doc="the flap rotates about this axis (wing frame)")
+    pivot: tuple = spec([0.0, 0.0, 0.0], length=3, doc="a point of the stroke axis, m")
 
 
 @dataclass(frozen=True, kw_only=True)
 class SolidNumerics:
-    analysis: str = _spec("dynamic", choices=("dynamic", "static"), doc="time history or static equilibrium")
-    dt: float = _spec(0.0, minimum=0.0, doc="dynamic: time step, s")
-    hht_alpha: float = _spec(0.0, minimum=-1.0 / 3.0, maximum=0.0,
-                             doc="HHT-alpha (0: trapezoidal Newmark, energy conserving; < 0 damps high modes)")
-    rayleigh_mass: float = _spec(0.0, minimum=0.0, doc="Rayleigh damping a0 (C = a0 M + a1 K), 1/s")
-    rayleigh_stiffness: float = _spec(0.0, minimum=0.0, doc="Rayleigh damping a1, s")
-    newton_tolerance: float = _spec(1e-9, positive=True, doc="Newton residual relative to the force scale")
-    newton_max_iterations: int = _spec(25, minimum=1, doc="Newton iterations before the step is given up")
-    newton_step_tolerance: float = _spec(NewtonSettings.step_tolerance, positive=True,
-                                         doc="or stop when the largest correction is below this fraction of the "
-                                             "structure's size")
-    reuse_tangent: bool = _spec(False, doc="dynamic: modified Newton, the factorised tangent kept across steps "
-                                           "(refreshed when a step converges slowly)")
-    load_steps: int = _spec(10, minimum=1, doc="static: load increments")
+    analysis: str = spec("dynamic", choices=("dynamic", "static"), doc="time history or static equilibrium")
+    dt: float = spec(0.0, minimum=0.0, doc="dynamic: time step, s")
+    hht_alpha: float = spec(0.0, minimum=-1.0 / 3.0, maximum=0.0,
+                            doc="HHT-alpha (0: trapezoidal Newmark, energy conserving; < 0 damps high modes)")
+    rayleigh_mass: float = spec(0.0, minimum=0.0, doc="Rayleigh damping a0 (C = a0 M + a1 K), 1/s")
+    rayleigh_stiffness: float = spec(0.0, minimum=0.0, doc="Rayleigh damping a1, s")
+    newton_tolerance: float = spec(1e-9, positive=True, doc="Newton residual relative to the force scale")
+    newton_max_iterations: int = spec(25, minimum=1, doc="Newton iterations before the step is given up")
+    newton_step_tolerance: float = spec(NewtonSettings.step_tolerance, positive=True,
+                                        doc="or stop when the largest correction is below this fraction of the "
+                                            "structure's size")
+    reuse_tangent: bool = spec(False, doc="dynamic: modified Newton, the factorised tangent kept across steps "
+                                          "(refreshed when a step converges slowly)")
+    load_steps: int = spec(10, minimum=1, doc="static: load increments")
 
 
 @dataclass(frozen=True, kw_only=True)
 class SolidRun(RunOutput):
-    t_end: float = _spec(0.0, minimum=0.0, doc="dynamic: simulated end time, s")
+    t_end: float = spec(0.0, minimum=0.0, doc="dynamic: simulated end time, s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -170,14 +170,14 @@ def parse_solid_case(doc: dict) -> SolidCase:
     for key in doc:
         if key not in SOLID_SECTIONS:
             raise CaseError(key, "is not a section of a structure-only case",
-                            _suggest(key, SOLID_SECTIONS) if key != "fluid" else "")
+                            suggest(key, SOLID_SECTIONS) if key != "fluid" else "")
     present = [name for name in STRUCTURES if name in doc]
     if len(present) > 1:
         raise CaseError(f"[{present[1]}]", f"a structure-only case holds one structure, and [{present[0]}] is one",
                         f"keep [{present[0]}] or [{present[1]}]")
     if "case" not in doc:
         raise CaseError("[case]", "missing section", "add a [case] table")
-    parts = {name: _build(cls, doc.get(name, {}), name) for name, cls in SOLID_SECTIONS.items()
+    parts = {name: build_table(cls, doc.get(name, {}), name) for name, cls in SOLID_SECTIONS.items()
              if name in doc or name in OPTIONAL_SECTIONS}
     case = SolidCase(**parts)
     _validate(case)
@@ -249,8 +249,8 @@ def _validate_numerics(case: SolidCase) -> None:
 
 def _validate_strip(case: SolidCase) -> None:
     s = case.solid
-    _vector("solid.gravity", s.gravity, 2)
-    _vector("solid.tip_load", s.tip_load, 2)
+    check_vector("solid.gravity", s.gravity, 2)
+    check_vector("solid.tip_load", s.tip_load, 2)
     if s.model == "beam" and s.geometry != "cantilever":
         raise CaseError("solid.model", "beam elements model the cantilever strip only",
                         "set solid.geometry = 'cantilever' or solid.model = 'continuum'")
@@ -280,11 +280,11 @@ def _validate_wing(case: SolidCase) -> None:
         raise CaseError("wing.preset", "give either a planform preset or a mesh file" if not w.preset
                         else "a preset and a mesh file both describe the wing", "set one of wing.preset, wing.mesh")
     if w.preset and w.preset not in WING_PRESETS:
-        raise CaseError("wing.preset", f"{w.preset!r} is not a preset", _suggest(w.preset, WING_PRESETS))
+        raise CaseError("wing.preset", f"{w.preset!r} is not a preset", suggest(w.preset, WING_PRESETS))
     if w.mesh:
         _check_wing_mesh(w)
     for key in ("gravity", "point_load", "load_point"):
-        _vector(f"wing.{key}", getattr(w, key), 3)
+        check_vector(f"wing.{key}", getattr(w, key), 3)
     if bool(w.point_load) != bool(w.load_point):
         raise CaseError("wing.load_point" if w.point_load else "wing.point_load",
                         "point_load and load_point go together", "set both, or neither")
