@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from psph.solid.beam2d import CorotationalBeam2D
-from psph.solid.integrate import Newmark, solve_static
+from psph.solid.integrate import Newmark, NewtonSettings, solve_static
 from psph.solid.mesh import nodes_on_left, quad9_strip
 from psph.solid.structure import Quad9Continuum, Structure
 
@@ -109,6 +109,13 @@ class PanelModel:
 
     def metrics(self, wing):
         return self._metrics(self, wing)
+
+
+def newton_settings(numerics) -> NewtonSettings:
+    """The Newton settings of a case's [solid_numerics]."""
+    n = numerics
+    return NewtonSettings(tolerance=n.newton_tolerance, max_iterations=n.newton_max_iterations,
+                          step_tolerance=n.newton_step_tolerance, reuse_tangent=n.reuse_tangent)
 
 
 def build_model(case):
@@ -311,8 +318,9 @@ def _panel_model(case, mesh):
 
     w, k = case.wing, case.springs
     areal = k.areal_density or w.film_density * w.film_thickness
+    drive = drive_of(case.flapping) if case.flapping is not None else None
     wing = QuasiFlexibleWing(mesh, areal, k.anchor_stiffness, k.anchor_damping, k.link_stiffness, k.link_damping,
-                             gravity=tuple(w.gravity) or (0.0,) * 3)
+                             drive=drive, gravity=tuple(w.gravity) or (0.0,) * 3)
     node = int(np.argmin(np.sum((wing.X - np.asarray(w.load_point)) ** 2, axis=1)))
     wing.applied[node] = w.point_load
     return PanelModel(wing, node, lambda model, state: quasi_flexible_metrics(mesh, model.wing, model.node, k))

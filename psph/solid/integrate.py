@@ -49,6 +49,8 @@ class Newmark:
         self.a = np.zeros(n)
         self.u[structure.fixed] = structure.prescribed(t0)
         self._lu = None
+        self._tangent_at = None     # (u, dt) of the factorised Jacobian, to rebuild it on restore
+        self.factorisations = 0
         f_int, k0, self.strain_energy = structure.internal(self.u, want_tangent=True)
         a0, a1 = rayleigh
         self._k0 = k0 if a1 else None
@@ -103,6 +105,8 @@ class Newmark:
                 return self._accept(t1, u, v, a, r_new, energy, it)
             if fresh:
                 self._lu = spla.splu(self._jacobian(k).tocsc())
+                self._tangent_at = (u.copy(), dt)
+                self.factorisations += 1
             du = self._lu.solve(-res)
             u = u.copy()
             u[free] += du
@@ -142,6 +146,56 @@ class Newmark:
 
     def kinetic_energy(self) -> float:
         return 0.5 * float(self.s.mass @ (self.v * self.v))
+
+    # -- state, for a changing step and for checkpoints ----------------------------------------------------
+    _ARRAYS = ("u", "v", "a", "_r_old", "_reaction")
+    _NUMBERS = ("t", "strain_energy", "dissipated", "boundary_work", "iterations")
+
+    def set_dt(self, dt: float) -> bool:
+        """Take steps of dt from now on; the Jacobian depends on dt, so a kept factorisation is dropped when dt
+        changes (the state u, v, a, t carries over unchanged). Returns whether dt changed."""
+        if dt == self.dt:
+            return False
+        self.dt = dt
+        self._lu = self._tangent_at = None
+        return True
+
+    def load_changed(self, jump: np.ndarray) -> None:
+        """The external load (n_dof,) jumped by `jump` at the current time (the coupling's nodal forces changed):
+        re-balance the start of the next step under the new load, the acceleration jumping with it while u and v
+        stay, so that a load held over a step acts over all of it (impulse F dt) rather than half of it (the
+        trapezoidal rule on the old and the new load)."""
+        s = self.s
+        self._r_old = self._r_old - jump
+        self.a = self.a.copy()
+        self.a[s.free] += jump[s.free] / s.mass[s.free]
+        self._reaction = self._reaction - jump[s.fixed]
+
+    def state(self) -> dict:
+        """Everything the next step depends on, as copies (numpy arrays and numbers): set_state of it continues
+        bit for bit, also in a fresh integrator of the same structure and settings. A kept tangent (modified
+        Newton) is stored as the displacement and dt it was formed at, and refactorised by set_state."""
+        d = {k.lstrip("_"): getattr(self, k).copy() for k in self._ARRAYS}
+        d.update({k: getattr(self, k) for k in self._NUMBERS})
+        if self.newton.reuse_tangent and self._lu is not None:
+            d["tangent_u"], d["tangent_dt"] = self._tangent_at[0].copy(), self._tangent_at[1]
+        return d
+
+    def set_state(self, state: dict) -> None:
+        """Continue from state() (of this or an equal integrator). The step stays this integrator's dt; a kept
+        tangent formed at another dt is dropped, as set_dt would."""
+        for k in self._ARRAYS:
+            setattr(self, k, np.array(state[k.lstrip("_")], dtype=float))
+        self.t, self.iterations = float(state["t"]), int(state["iterations"])
+        for k in ("strain_energy", "dissipated", "boundary_work"):
+            setattr(self, k, float(state[k]))
+        self._lu = self._tangent_at = None
+        if self.newton.reuse_tangent and "tangent_u" in state and float(state["tangent_dt"]) == self.dt:
+            u = np.array(state["tangent_u"], dtype=float)
+            k = self.s.internal(u, want_tangent=True)[1]
+            self._lu = spla.splu(self._jacobian(k).tocsc())
+            self._tangent_at = (u, self.dt)
+            self.factorisations += 1
 
 
 def solve_static(structure, load_steps: int = 10, newton: NewtonSettings = NewtonSettings(), load_scale: float = 1.0):

@@ -22,8 +22,7 @@ from psph.io.mesh_output import write_mesh_vtu
 from psph.io.paraview import write_pvd
 from psph.io.summary import hms, write_summary
 from psph.io.timeseries import TimeSeries
-from psph.solid.build import build_model
-from psph.solid.integrate import NewtonSettings
+from psph.solid.build import build_model, newton_settings
 from psph.validation.structural import structural_metrics
 
 ENERGIES = ("kinetic_energy", "strain_energy", "load_potential", "dissipated", "boundary_work")
@@ -44,8 +43,7 @@ class SolidRun:
         self.stop_request = stop_request   # SIGINT/SIGTERM end the time history at the end of a step
         self.model = build_model(case)
         n = case.solid_numerics
-        self.newton = NewtonSettings(tolerance=n.newton_tolerance, max_iterations=n.newton_max_iterations,
-                                     step_tolerance=n.newton_step_tolerance, reuse_tangent=n.reuse_tangent)
+        self.newton = newton_settings(n)
         self.axes = "xyz"[: case.dim]
         self.columns = ("step", "time", *(f"u{a}_tip" for a in self.axes), *ENERGIES, "total_energy",
                         "newton_iterations")
