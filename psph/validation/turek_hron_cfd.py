@@ -16,12 +16,14 @@ import numpy as np
 
 from psph.validation.comparison import Curve, Panel
 from psph.validation.observers import NAN, Observer
+from psph.validation.periodic import periodic_fit
 
 # U (m/s) -> (drag mean, drag amplitude, lift mean, lift amplitude, frequency Hz or None)
 REFERENCES = {0.2: ("CFD1", 14.29, 0.0, 1.119, 0.0, None), 1.0: ("CFD2", 136.7, 0.0, 10.53, 0.0, None),
               2.0: ("CFD3", 439.45, 5.6183, -11.893, 437.81, 4.3956)}
+DIAMETER = 0.1         # m, the benchmark's cylinder
 STEADY_WINDOW = 0.25   # the last quarter of a steady run is averaged
-PERIODS = 3            # a periodic run is judged over its last whole periods, at most this many
+STROUHAL_BAND = np.array([0.1, 0.5])  # f D / U of a bluff body's shedding: where the lift's frequency is sought
 
 
 def reference_for(speed: float):
@@ -32,13 +34,16 @@ def reference_for(speed: float):
 class TurekHronCfdObserver(Observer):
     """The loads on the case's one body (cylinder + flag) against the benchmark of the inlet's mean speed. Steady
     cases: drag and lift averaged over the last quarter of the run, their errors relative to the reference.
-    CFD3: over the last whole periods of the lift (at most three, found from its upward zero crossings about its
-    mean), the mean drag's error, the lift amplitude's error and the frequency's error, each relative."""
+    CFD3: the lift's periodic part over the run's second half (psph.validation.periodic: a harmonic fit, which
+    the acoustic noise of the loads does not inflate), and the drag's mean over the fit's whole periods; the
+    errors of mean drag, lift amplitude and frequency, each relative, and the share of the lift's variance
+    the fit explains (near 1 when shedding dominates the noise)."""
 
     def __init__(self, case):
         super().__init__(case)
         self.body = case.bodies[0].name
-        self.ref = reference_for(case.inlets[0].speed)
+        self.speed = case.inlets[0].speed
+        self.ref = reference_for(self.speed)
         self._t, self._fx, self._fy = array("d"), array("d"), array("d")
 
     def loads(self, t, row):
@@ -65,17 +70,15 @@ class TurekHronCfdObserver(Observer):
             mx, my = float(np.mean(fx[late])), float(np.mean(fy[late]))
             return {"benchmark_cfd": float(name[-1]), "mean_fx": mx, "mean_fy": my,
                     "drag_error": abs(mx - drag) / drag, "lift_error": abs(my - lift) / abs(lift)}
-        window = last_periods(t, fy)
-        if window is None:
+        half = t >= 0.5 * (t[0] + t[-1])  # the start-up's transient left out
+        fit = periodic_fit(t[half], fy[half], *STROUHAL_BAND * self.speed / DIAMETER)
+        if fit is None:
             return {"drag_error": NAN, "lift_amplitude_error": NAN, "frequency_error": NAN}
-        lo, hi, n = window
-        sel = (t >= t[lo]) & (t <= t[hi])
-        f = n / (t[hi] - t[lo])
-        amp = 0.5 * (fy[sel].max() - fy[sel].min())
-        mx = float(np.mean(fx[sel]))
-        return {"benchmark_cfd": 3.0, "mean_fx": mx, "fy_amplitude": float(amp), "frequency_hz": float(f),
-                "drag_error": abs(mx - drag) / drag, "lift_amplitude_error": abs(amp - lift_amp) / lift_amp,
-                "frequency_error": abs(f - freq) / freq}
+        mx = float(np.mean(fx[t >= fit.t0]))
+        return {"benchmark_cfd": 3.0, "mean_fx": mx, "fy_amplitude": fit.amplitude, "frequency_hz": fit.frequency,
+                "lift_fit_explained": fit.explained, "periods": float(fit.periods),
+                "drag_error": abs(mx - drag) / drag, "lift_amplitude_error": abs(fit.amplitude - lift_amp) / lift_amp,
+                "frequency_error": abs(fit.frequency - freq) / freq}
 
     def comparison(self, t, fields):
         t, fx, fy = self.history()
@@ -89,18 +92,3 @@ class TurekHronCfdObserver(Observer):
                 Panel(f"{name}: lift on cylinder + flag", "t (s)", "lift (N/m)", (
                     Curve("psph", t, fy),
                     Curve(f"Turek & Hron (2006) {name}", ends, np.full(2, lift), reference=True)))]
-
-
-def last_periods(t, y):
-    """(first index, last index, periods) spanning the last whole periods of y (at most PERIODS), from its
-    upward crossings of its mean over the run's second half; None with fewer than two crossings."""
-    half = t >= 0.5 * (t[0] + t[-1])
-    idx = np.flatnonzero(half)
-    if len(idx) < 4:
-        return None
-    mean = np.mean(y[idx])
-    up = idx[:-1][(y[idx[:-1]] < mean) & (y[idx[1:]] >= mean)]
-    if len(up) < 2:
-        return None
-    n = min(PERIODS, len(up) - 1)
-    return int(up[-1 - n]), int(up[-1]), n

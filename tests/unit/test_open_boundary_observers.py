@@ -10,7 +10,8 @@ from psph.cases.build import build_particles
 from psph.config import load_toml, parse_case
 from psph.kinds import Kind
 from psph.validation.observers import make_observer
-from psph.validation.turek_hron_cfd import last_periods, reference_for
+from psph.validation.periodic import periodic_fit
+from psph.validation.turek_hron_cfd import reference_for
 
 
 def builtin(name, *replacements):
@@ -26,12 +27,55 @@ def test_references_are_found_by_mean_speed():
     assert reference_for(0.5) is None
 
 
-def test_last_periods_measure_a_sine():
-    t = np.arange(0.0, 10.0, 0.001)
-    y = 3.0 + 2.0 * np.sin(2 * math.pi * 4.3956 * t + 0.3)
-    lo, hi, n = last_periods(t, y)
-    assert n == 3
-    assert n / (t[hi] - t[lo]) == pytest.approx(4.3956, rel=2e-3)
+def shedding(t, rng=None, noise=0.0):
+    """A lift like CFD3's: about -11.9 N/m at 4.3956 Hz, with a third harmonic, plus white noise."""
+    theta = 2 * math.pi * 4.3956 * t + 0.3
+    y = -11.9 + 430.0 * np.sin(theta) + 30.0 * np.sin(3 * theta + 0.1)
+    return y if rng is None else y + noise * rng.standard_normal(t.size)
+
+
+THETA = np.linspace(0.0, 2 * math.pi, 200001)
+HALF_RANGE = 0.5 * np.ptp(430.0 * np.sin(THETA) + 30.0 * np.sin(3 * THETA + 0.1))  # about 404: the third harmonic
+                                                                                  # flattens the peaks
+
+
+def test_the_periodic_fit_measures_a_clean_shedding_exactly():
+    t = np.cumsum(np.random.default_rng(1).uniform(4e-4, 6e-4, 16000))  # a varying dt, as a run's rows
+    fit = periodic_fit(t, shedding(t), 2.0, 10.0)
+    assert fit.frequency == pytest.approx(4.3956, rel=1e-6)
+    assert fit.amplitude == pytest.approx(HALF_RANGE, rel=1e-4) and fit.mean == pytest.approx(-11.9, abs=1e-6)
+    assert fit.explained == pytest.approx(1.0, abs=1e-9) and fit.periods == int(4.3956 * (t[-1] - t[0]))
+
+
+def test_the_periodic_fit_is_not_inflated_by_noise_that_swamps_the_peaks():
+    """Noise as strong as the signal (the raw peak-to-peak then overstates the amplitude by half or more)."""
+    rng = np.random.default_rng(2)
+    t = np.arange(0.0, 4.0, 5e-4)
+    y = shedding(t, rng, 300.0)
+    fit = periodic_fit(t, y, 2.0, 10.0)
+    assert 0.5 * np.ptp(y) > 1.5 * HALF_RANGE
+    assert fit.frequency == pytest.approx(4.3956, rel=3e-3) and fit.amplitude == pytest.approx(HALF_RANGE, rel=0.03)
+    assert 0.5 < fit.explained < 0.9
+
+
+def test_the_periodic_fit_claims_nothing_from_too_short_a_record():
+    t = np.arange(0.0, 0.5, 1e-3)
+    assert periodic_fit(t, np.sin(2 * math.pi * 4.4 * t), 2.0, 10.0) is None
+
+
+def test_periodic_turek_hron_errors_come_from_the_fit_over_the_second_half():
+    case = builtin("turek-hron-cfd3")
+    obs = make_observer(case)
+    rng = np.random.default_rng(3)
+    t = np.arange(5e-4, 8.0, 5e-4)
+    lift = np.where(t < 4.0, 0.0, shedding(t, rng, 100.0))   # no shedding in the first half: it is left out
+    for tk, fy in zip(t, lift):
+        obs.loads(tk, {"cylinder_fx": 439.45 * 1.03, "cylinder_fy": fy})
+    m = obs.metrics(8.0, {})
+    assert m["drag_error"] == pytest.approx(0.03, abs=1e-9)
+    assert m["frequency_error"] < 3e-3 and m["lift_fit_explained"] > 0.8
+    assert m["fy_amplitude"] == pytest.approx(HALF_RANGE, rel=0.01)
+    assert m["lift_amplitude_error"] == pytest.approx(abs(m["fy_amplitude"] - 437.81) / 437.81, rel=1e-12)
 
 
 def test_steady_turek_hron_errors_average_the_last_quarter():
