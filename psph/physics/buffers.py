@@ -18,11 +18,10 @@ from __future__ import annotations
 
 import functools
 
-import numpy as np
 from numba import njit, prange
 
 from psph.physics.fluid import P_AD, P_H, P_RHO0, is_buffer
-from psph.physics.interpolation import fluid_moments, solve_first_order
+from psph.physics.interpolation import fluid_moments, small_array, solve_first_order
 
 # the zone table's columns (one row per zone): axis, plane, density extrapolated (1) or fixed, velocity
 # extrapolated (1) or imposed, then the buffer box lo (3) and hi (3)
@@ -56,34 +55,40 @@ def buffer_kernel(dim: int, kern: int):
         for b in prange(n):
             if not active[b] or not is_buffer(kind[b]):
                 continue
-            xb = np.empty(dim)
+            xb = small_array((dim,))
             for a in range(dim):
                 xb[a] = X[a, b]
             z = _zone_of(xb, zones, dim)
             if z < 0:
                 continue
             axis = int(zones[z, Z_AXIS])
-            xg = xb.copy()
+            xg = small_array((dim,))
+            xg[:] = xb
             xg[axis] = 2.0 * zones[z, Z_PLANE] - xb[axis]
-            mat = np.zeros((dim + 1, dim + 1))
-            rhs = np.zeros((dim + 1, dim + 1))   # column 0: mass (density), 1..dim: the velocity
-            no_fit = np.zeros((1, 1))
-            fluid_moments(dim, dim, kern, False, False, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
-                          h, a_d, mat, rhs, no_fit, no_fit)
+            velocity = zones[z, Z_VEL] > 0.5  # extrapolated; else imposed, and the density alone is needed
+            mat = small_array((dim + 1, dim + 1))
+            rhs = small_array((dim + 1, dim + 1 if velocity else 1))  # column 0: mass (density), 1..dim: velocity
+            no_fit = small_array((1, 1))
+            if velocity:
+                fluid_moments(dim, dim, kern, False, False, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
+                              h, a_d, mat, rhs, no_fit, no_fit)
+            else:
+                fluid_moments(dim, 0, kern, False, False, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
+                              h, a_d, mat, rhs, no_fit, no_fit)
             shepard = mat[0, 0]
             if shepard <= 0.0:
                 continue
             rho_b = rhs[0, 0] / shepard
-            v_g = np.empty(dim)
-            for a in range(dim):
+            v_g = small_array((dim,))
+            for a in range(rhs.shape[1] - 1):
                 v_g[a] = rhs[0, a + 1] / shepard
-            if solve_first_order(mat, rhs):
+            if solve_first_order(mat, rhs):  # (each column solved alone: the density's the same without the velocity)
                 # x_b - x_g lies along the axis: 2 (x_b - plane)
                 rho_b = rhs[0, 0] + GRADIENT * rhs[axis + 1, 0] * (xb[axis] - xg[axis])
-                for a in range(dim):
+                for a in range(rhs.shape[1] - 1):
                     v_g[a] = rhs[0, a + 1]
             rho_out[b] = rho_b if zones[z, Z_RHO] > 0.5 else prm[P_RHO0]
-            if zones[z, Z_VEL] > 0.5:
+            if velocity:
                 for a in range(dim):
                     vel_out[a, b] = v_g[a]
 

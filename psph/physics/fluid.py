@@ -105,15 +105,22 @@ def fluid_like(k, buffers):
     return k == Kind.FLUID
 
 
-@intrinsic
-def _stack_lanes(typingctx, zero):
-    """N_Q * N_LANES floats of zero's type on the stack: unlike a heap array, the optimiser knows it aliases
-    no input, needs no run-time overlap checks in the lane loop, and keeps it in vector registers."""
-    def codegen(context, builder, sig, args):
-        value = context.get_value_type(zero)
-        buf = cgutils.alloca_once(builder, llir.ArrayType(value, N_Q * N_LANES))
-        return builder.bitcast(buf, value.as_pointer())
-    return types.CPointer(zero)(zero), codegen
+def stack_values(size: int):
+    """An intrinsic f(zero): a pointer to `size` values of zero's type on the stack (in the function's entry
+    block: one buffer per call site, reused by every iteration and private to each thread). Unlike a heap
+    array, the optimiser knows it aliases no input, needs no run-time overlap checks in the lane loop, and
+    keeps it in vector registers; nor does it cost an allocation per particle or point."""
+    @intrinsic
+    def stack(typingctx, zero):
+        def codegen(context, builder, sig, args):
+            value = context.get_value_type(zero)
+            buf = cgutils.alloca_once(builder, llir.ArrayType(value, size))
+            return builder.bitcast(buf, value.as_pointer())
+        return types.CPointer(zero)(zero), codegen
+    return stack
+
+
+_stack_lanes = stack_values(N_Q * N_LANES)
 
 
 @njit(inline="always", cache=True, error_model="numpy")

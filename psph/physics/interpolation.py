@@ -19,11 +19,11 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit, prange
+from numba import carray, njit, prange
 
 from psph.kernels import kernel_f, kernel_w
 from psph.neighbours import MAX_ROWS, neighbour_rows
-from psph.physics.fluid import P_AD, P_H, fluid_like
+from psph.physics.fluid import LANES, N_LANES, P_AD, P_H, U, fluid_like, lane_start, lane_window, stack_values
 
 DET_MIN = 1e-3  # relative determinant below which the corrected interpolation is not trusted
 # the columns a point_sampler writes per point, in this order, before the interpolated rows of its `fields`
@@ -90,57 +90,129 @@ def add_to_fit(matq, basis, weight):
             matq[p, q] += weight * basis[p] * basis[q]
 
 
+# Candidates go through fluid_moments N_LANES at a time, as through the pair kernel (psph.physics.fluid): a
+# vectorised loop computes each lane's offset, mask, kernel values and volume into a stack lane buffer; then the
+# lanes kept (fluid, within the support) add their terms to the sums one by one in candidate order, with the
+# products and order of a scalar loop over the candidates: the same bits, on any number of ranks. (Out of the
+# ~770 candidates of a 3D point, ~250 are kept: summing the masked lanes' zeros too, as the pair kernel does,
+# would triple the adds.)
+L_KEEP, L_ID, L_W, L_VW, L_VF, L_MW, L_MF, L_VOL, L_D = range(9)  # rows of the lane buffer; L_D: d_j, dim rows
+MAX_TERMS = 16  # values of the largest small per-point array: A in 3D, (dim + 1)^2
+MAX_FIT = quadratic_terms(3) * (quadratic_terms(3) + 3)  # the 3D quadratic fit's matrix and 3 right-hand sides
+_stack_lanes = stack_values((L_D + 3) * N_LANES)
+_stack_rows = stack_values(MAX_ROWS * 2)
+_stack_small = stack_values(MAX_TERMS)
+_stack_fit = stack_values(MAX_FIT)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def small_array(shape):
+    """An uninitialised float64 array of `shape` (at most MAX_TERMS values) on the stack, one per call site:
+    no heap allocation per point."""
+    return carray(_stack_small(0.0), shape)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def fit_array(shape):
+    """As small_array, for the quadratic fit's arrays (at most MAX_FIT values)."""
+    return carray(_stack_fit(0.0), shape)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _lane_terms(lane, l, j, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, in_row):
+    """Lane l of the lane buffer for candidate j: d_j, whether it is kept (in_row, fluid, within the
+    support), W, V_j W, V_j f, m_j W, m_j f and V_j, with grad_0 W_0j = f d_j."""
+    r2 = 0.0
+    for a in range(dim):
+        da = X[a, j] - x0[a]
+        lane[L_D + a, l] = da
+        r2 += da * da
+    keep = in_row & (r2 < s2) & fluid_like(kind[j], buffers)
+    q = np.sqrt(r2) / h
+    w = kernel_w(kern, q, a_d)
+    f = -kernel_f(kern, q, a_d, h)  # grad_0 W(x_0 - x_j) = f * (x_j - x_0)
+    vol = mass[j] / rho[j]
+    lane[L_KEEP, l] = 1.0 if keep else 0.0
+    lane[L_W, l] = w
+    lane[L_VW, l] = vol * w
+    lane[L_VF, l] = vol * f
+    lane[L_MW, l] = mass[j] * w
+    lane[L_MF, l] = mass[j] * f
+    lane[L_VOL, l] = vol
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _add_lane(lane, l, j, dim, n_fields, quadratic, fields, inv_h, mat, rhs, matq, rhsq, basis):
+    """Add the candidate j of lane l (a kept one) to A (mat), rhs and, with `quadratic`, the fit."""
+    vw, vf, w, vol = lane[L_VW, l], lane[L_VF, l], lane[L_W, l], lane[L_VOL, l]
+    mat[0, 0] += vw
+    rhs[0, 0] += lane[L_MW, l]
+    for c in range(n_fields):
+        rhs[0, c + 1] += vw * fields[c, j]
+    for a in range(dim):
+        da = lane[L_D + a, l]
+        u = vf * da
+        mat[0, a + 1] += vol * da * w
+        mat[a + 1, 0] += u
+        rhs[a + 1, 0] += lane[L_MF, l] * da
+        for c in range(n_fields):
+            rhs[a + 1, c + 1] += u * fields[c, j]
+        for c in range(dim):
+            mat[a + 1, c + 1] += u * lane[L_D + c, l]
+    if quadratic:
+        quadratic_basis(lane[L_D:L_D + dim, l], inv_h, basis)
+        add_to_fit(matq, basis, vw)
+        for p in range(matq.shape[0]):
+            for c in range(rhsq.shape[1]):
+                rhsq[p, c] += vw * basis[p] * fields[c, j]
+
+
 @njit(inline="always", cache=True, error_model="numpy")
 def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, mass, kind, origin, cell, ncell,
                   cell_start, h, a_d, mat, rhs, matq, rhsq):
-    """Add the fluid particles within 2h of x0 to A (mat, (dim + 1)^2) and the right-hand sides rhs: column 0 the
-    masses (for the density), column 1 + c the volume-weighted row fields[c] (of n_fields rows (k, n) of the
+    """Set A (mat, (dim + 1)^2) and the right-hand sides rhs from the fluid particles within 2h of x0: column 0
+    the masses (for the density), column 1 + c the volume-weighted row fields[c] (of n_fields rows (k, n) of the
     merged arrays; X (dim, n)); with `buffers`, inlet and outlet buffer particles count as fluid. With
     `quadratic`, also the weighted least-squares quadratic fit (weights V_j W_0j) of the first rhsq.shape[1] rows
-    of `fields` to matq (quadratic_terms(dim) square) and rhsq.
+    of `fields`: matq (quadratic_terms(dim) square, its upper triangle) and rhsq.
 
     dim, n_fields, kern (the kernel), quadratic and buffers are meant to be constants of the calling kernel (a
     closure's variables): inlined, this function's branches then fold and its loops unroll. (Returning a closure of them
     instead would keep numba from caching the kernels that call it.)"""
-    n_q = matq.shape[0]
+    n = X.shape[1]
     support = 2.0 * h
     s2 = support * support
-    rows = np.empty((MAX_ROWS, 2), np.int64)
-    d = np.empty(dim)
-    basis = np.empty(n_q)
+    inv_h = 1.0 / h
+    mat[:] = 0.0
+    rhs[:] = 0.0
+    if quadratic:
+        matq[:] = 0.0
+        rhsq[:] = 0.0
+    basis = small_array((matq.shape[0],))
+    lane = carray(_stack_lanes(0.0), (L_D + 3, N_LANES))
+    for l in range(LANES):
+        lane[L_ID, l] = float(l)  # lane numbers as floats, for lane_window's bounds
+    rows = carray(_stack_rows(0), (MAX_ROWS, 2))
     n_rows = neighbour_rows(x0, origin, cell, ncell, support, cell_start, rows)
     for k in range(n_rows):
-        for j in range(rows[k, 0], rows[k, 1]):
-            if not fluid_like(kind[j], buffers):
-                continue
-            r2 = 0.0
-            for a in range(dim):
-                d[a] = X[a, j] - x0[a]
-                r2 += d[a] * d[a]
-            if r2 >= s2:
-                continue
-            q = np.sqrt(r2) / h
-            w = kernel_w(kern, q, a_d)
-            f = -kernel_f(kern, q, a_d, h)  # grad_0 W(x_0 - x_j) = f * (x_j - x_0)
-            vol = mass[j] / rho[j]
-            if quadratic:
-                quadratic_basis(d, 1.0 / h, basis)
-                add_to_fit(matq, basis, vol * w)
-                for p in range(n_q):
-                    for c in range(rhsq.shape[1]):
-                        rhsq[p, c] += vol * w * basis[p] * fields[c, j]
-            mat[0, 0] += vol * w
-            rhs[0, 0] += mass[j] * w
-            for c in range(n_fields):
-                rhs[0, c + 1] += vol * w * fields[c, j]
-            for a in range(dim):
-                mat[0, a + 1] += vol * d[a] * w
-                mat[a + 1, 0] += vol * f * d[a]
-                rhs[a + 1, 0] += mass[j] * f * d[a]
-                for c in range(n_fields):
-                    rhs[a + 1, c + 1] += vol * f * d[a] * fields[c, j]
-                for c in range(dim):
-                    mat[a + 1, c + 1] += vol * f * d[a] * d[c]
+        lo, hi = U(rows[k, 0]), U(rows[k, 1])
+        if n < N_LANES:  # fewer particles than lanes: one candidate at a time
+            for j in range(lo, hi):
+                _lane_terms(lane, 0, j, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, True)
+                if lane[L_KEEP, 0] > 0.0:
+                    _add_lane(lane, 0, j, dim, n_fields, quadratic, fields, inv_h, mat, rhs, matq, rhsq, basis)
+            continue
+        for b0 in range(lo, hi, LANES):
+            j0 = lane_start(b0, U(n))
+            first, last = lane_window(b0, hi, j0, np.float64)
+            for l in range(LANES):  # vectorised: every lane computes, the mask says which to add
+                in_row = (lane[L_ID, l] >= first) & (lane[L_ID, l] < last)
+                _lane_terms(lane, l, j0 + l, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, in_row)
+            # unrolled: a branch per lane was measured faster than adding a masked lane's zeros, or than a
+            # list of the kept lanes (whose lane numbers the loads then wait for)
+            for l in range(LANES):
+                if lane[L_KEEP, l] > 0.0:
+                    _add_lane(lane, l, j0 + l, dim, n_fields, quadratic, fields, inv_h, mat, rhs, matq, rhsq, basis)
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -168,12 +240,12 @@ def point_sampler(dim: int, n_fields: int, kern: int):
         h = prm[P_H]
         a_d = prm[P_AD]
         for i in prange(points.shape[0]):
-            x0 = np.empty(dim)
+            x0 = small_array((dim,))
             for a in range(dim):
                 x0[a] = points[i, a]
-            mat = np.zeros((dim + 1, dim + 1))
-            rhs = np.zeros((dim + 1, n_fields + 1))
-            no_fit = np.zeros((1, 1))
+            mat = small_array((dim + 1, dim + 1))
+            rhs = np.empty((dim + 1, n_fields + 1))  # (any number of fields: not a small array)
+            no_fit = small_array((1, 1))
             fluid_moments(dim, n_fields, kern, False, False, x0, X, fields, rho, mass, kind, origin, cell, ncell,
                           cell_start, h, a_d, mat, rhs, no_fit, no_fit)
             shepard = mat[0, 0]

@@ -32,8 +32,8 @@ from numba import njit, prange
 from psph.kernels import kernel_w
 from psph.kinds import Kind
 from psph.physics.fluid import P_AD, P_H, P_RHO0, P_RHO_P0
-from psph.physics.interpolation import (add_to_fit, fluid_moments, quadratic_basis, quadratic_terms,
-                                        solve_first_order, solve_small)
+from psph.physics.interpolation import (add_to_fit, fit_array, fluid_moments, quadratic_basis, quadratic_terms,
+                                        small_array, solve_first_order, solve_small)
 
 # the quadratic fit's determinant below which the mirror is used, relative to a full support's (DET_MIN, in
 # psph.physics.interpolation, is the linear interpolation's); a flat wall's first layer of ghost nodes has
@@ -134,14 +134,14 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buf
         for b in prange(n):
             if kind[b] != Kind.WALL or not active[b]:
                 continue
-            xg = np.empty(dim)
+            xg = small_array((dim,))
             for a in range(dim):
                 xg[a] = X[a, b] + offset[b, a]
-            mat = np.zeros((dim + 1, dim + 1))
+            mat = small_array((dim + 1, dim + 1))
             # column 0: mass (for rho_g, grad rho_g); columns 1..dim: momentum per volume (for v_g)
-            rhs = np.zeros((dim + 1, dim + 1))
-            matq = np.zeros((n_q, n_q))  # the quadratic fit (unused by the mirror)
-            rhsq = np.zeros((n_q, dim))
+            rhs = small_array((dim + 1, dim + 1))
+            matq = fit_array((n_q, n_q))  # the quadratic fit (unused by the mirror)
+            rhsq = fit_array((n_q, dim))
             fluid_moments(dim, dim, kern, quadratic, buffers, xg, X, V, rho, mass, kind, origin, cell, ncell,
                           cell_start, h, a_d, mat, rhs, matq, rhsq)   # the fields: the velocities
             shepard = mat[0, 0]
@@ -151,7 +151,7 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buf
                     velv_out[a, b] = VW[a, b]
                 continue
             rho_s = rhs[0, 0] / shepard
-            v_s = np.empty(dim)
+            v_s = small_array((dim,))
             for a in range(dim):
                 v_s[a] = rhs[0, a + 1] / shepard
             # A is dimensionless (about the identity for a full support): its determinant says how
