@@ -3,12 +3,15 @@
 numba keys the cache of a closure on the pickled values it captures; a captured dispatcher pickles with an id
 that is new in every process, so a kernel capturing one was compiled anew on every run (about 20 s)."""
 
+import os
+import shutil
 import subprocess
 import sys
 
 import numba
 import pytest
 
+from psph.kernel_cache import PACKAGE, source_hash
 from psph.physics import fluid, walls
 from psph.physics.fluid import Switches
 
@@ -55,3 +58,25 @@ def test_second_run_loads_the_pair_kernel_from_the_cache(precision):
         assert r.returncode == 0, r.stderr
     hits, misses = map(int, runs[1].stdout.split())
     assert hits >= 1 and misses == 0, runs[1].stdout
+
+
+def test_the_cache_directory_changes_with_any_source_file(tmp_path):
+    """A kernel in buffers.py inlines interpolation.py: numba's own check (the defining file) misses an edit
+    there, so the cache is kept per hash of the whole package."""
+    copy = tmp_path / "psph"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = source_hash(copy)
+    assert source_hash(copy) == before
+    inlined = copy / "physics" / "interpolation.py"
+    inlined.write_text(inlined.read_text() + "\n# an edit to an inlined helper\n")
+    assert source_hash(copy) != before
+
+
+def test_kernels_are_cached_under_the_source_version_unless_the_user_chose_a_directory(tmp_path):
+    probe = "import psph, numba; print(numba.config.CACHE_DIR)"
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    ours = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=60)
+    assert ours.stdout.strip().endswith("numba-" + source_hash()), ours.stderr
+    theirs = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60,
+                            env=dict(env, NUMBA_CACHE_DIR=str(tmp_path)))
+    assert theirs.stdout.strip() == str(tmp_path), theirs.stderr
