@@ -19,7 +19,9 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import carray, njit, prange
+from llvmlite import ir as llir
+from numba import carray, njit, prange, types
+from numba.extending import intrinsic
 
 from psph.kernels import kernel_f, kernel_w
 from psph.neighbours import MAX_ROWS, neighbour_rows
@@ -95,13 +97,19 @@ def add_to_fit(matq, basis, weight):
 # lanes kept (fluid, within the support) add their terms to the sums one by one in candidate order, with the
 # products and order of a scalar loop over the candidates: the same bits, on any number of ranks. (Out of the
 # ~770 candidates of a 3D point, ~250 are kept: summing the masked lanes' zeros too, as the pair kernel does,
-# would triple the adds.)
+# would triple the adds.) A kept lane's terms are (dim + 1)-vectors, each added as one vector operation
+# (_add_product) to a row of a stack accumulator that the optimiser keeps in vector registers through the loop
+# (A by rows, rhs by columns); the sums are written to mat and rhs at the end. (As scalar sums, ~32 of them in
+# 3D, they did not fit in the registers and the kept lanes cost twice as much.)
 L_KEEP, L_ID, L_W, L_VW, L_VF, L_MW, L_MF, L_VOL, L_D = range(9)  # rows of the lane buffer; L_D: d_j, dim rows
 MAX_TERMS = 16  # values of the largest small per-point array: A in 3D, (dim + 1)^2
 MAX_FIT = quadratic_terms(3) * (quadratic_terms(3) + 3)  # the 3D quadratic fit's matrix and 3 right-hand sides
 _stack_lanes = stack_values((L_D + 3) * N_LANES)
 _stack_rows = stack_values(MAX_ROWS * 2)
 _stack_small = stack_values(MAX_TERMS)
+MAX_FIELDS = 4  # most fields a fluid_moments interpolates (its accumulators' size)
+N_ACC = 4  # the accumulators' row length: 1 + dim, 2D's padded
+_stack_acc = stack_values((4 + 1 + MAX_FIELDS) * N_ACC)
 _stack_fit = stack_values(MAX_FIT)
 
 
@@ -141,24 +149,47 @@ def _lane_terms(lane, l, j, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, 
     lane[L_VOL, l] = vol
 
 
+@intrinsic
+def _add_product(typingctx, acc, i, a, b):
+    """acc[i:i + len(a)] += a * b, element by element, a and b tuples of floats of one length, acc a pointer (a
+    stack_values buffer): one vector multiply and add (no fused multiply-add: the bits of a scalar loop's)."""
+    if not (isinstance(a, types.UniTuple) and a == b and a.dtype == types.float64):
+        return None
+    n = len(a)
+
+    def codegen(context, builder, sig, args):
+        ptr, start, x, y = args
+        vector = llir.VectorType(llir.DoubleType(), n)
+        vx = vy = llir.Constant(vector, None)
+        for k in range(n):
+            vx = builder.insert_element(vx, builder.extract_value(x, k), llir.Constant(llir.IntType(32), k))
+            vy = builder.insert_element(vy, builder.extract_value(y, k), llir.Constant(llir.IntType(32), k))
+        where = builder.bitcast(builder.gep(ptr, [start]), vector.as_pointer())
+        builder.store(builder.fadd(builder.load(where, align=8), builder.fmul(vx, vy)), where, align=8)
+        return context.get_dummy_value()
+    return types.void(acc, i, a, b), codegen
+
+
 @njit(inline="always", cache=True, error_model="numpy")
-def _add_lane(lane, l, j, dim, n_fields, quadratic, fields, inv_h, mat, rhs, matq, rhsq, basis):
-    """Add the candidate j of lane l (a kept one) to A (mat), rhs and, with `quadratic`, the fit."""
-    vw, vf, w, vol = lane[L_VW, l], lane[L_VF, l], lane[L_W, l], lane[L_VOL, l]
-    mat[0, 0] += vw
-    rhs[0, 0] += lane[L_MW, l]
+def _add_lane(lane, l, j, dim, n_fields, quadratic, fields, inv_h, acc, matq, rhsq, basis):
+    """Add the candidate j of lane l (a kept one) to the accumulators (acc: A by rows, then rhs by columns, each
+    N_ACC wide) and, with `quadratic`, to the fit. With e = [1, d_j], each row or column is one small vector
+    operation: A's row 0 += (V_j e) W, row 1 + a += u_a e (u = [V_j W, V_j f d_j]), rhs's column 0 += [m_j W,
+    m_j f, ...] e (= [m_j W, m_j f d_j]), column 1 + c += u phi_c."""
+    vol, w, vf, mf, vw, mw = lane[L_VOL, l], lane[L_W, l], lane[L_VF, l], lane[L_MF, l], lane[L_VW, l], lane[L_MW, l]
+    dx, dy = lane[L_D, l], lane[L_D + 1, l]
+    dz = lane[L_D + 2, l] if dim == 3 else 0.0
+    e = (1.0, dx, dy, dz)
+    u = (vw, vf * dx, vf * dy, vf * dz)
+    _add_product(acc, 0, (vol, vol * dx, vol * dy, vol * dz), (w, w, w, w))
+    _add_product(acc, N_ACC, (u[1], u[1], u[1], u[1]), e)
+    _add_product(acc, 2 * N_ACC, (u[2], u[2], u[2], u[2]), e)
+    if dim == 3:
+        _add_product(acc, 3 * N_ACC, (u[3], u[3], u[3], u[3]), e)
+    _add_product(acc, (dim + 1) * N_ACC, (mw, mf, mf, mf), e)
     for c in range(n_fields):
-        rhs[0, c + 1] += vw * fields[c, j]
-    for a in range(dim):
-        da = lane[L_D + a, l]
-        u = vf * da
-        mat[0, a + 1] += vol * da * w
-        mat[a + 1, 0] += u
-        rhs[a + 1, 0] += lane[L_MF, l] * da
-        for c in range(n_fields):
-            rhs[a + 1, c + 1] += u * fields[c, j]
-        for c in range(dim):
-            mat[a + 1, c + 1] += u * lane[L_D + c, l]
+        phi = fields[c, j]
+        _add_product(acc, (dim + 2 + c) * N_ACC, u, (phi, phi, phi, phi))
     if quadratic:
         quadratic_basis(lane[L_D:L_D + dim, l], inv_h, basis)
         add_to_fit(matq, basis, vw)
@@ -183,8 +214,9 @@ def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, m
     support = 2.0 * h
     s2 = support * support
     inv_h = 1.0 / h
-    mat[:] = 0.0
-    rhs[:] = 0.0
+    acc_at = _stack_acc(0.0)
+    acc = carray(acc_at, (dim + 2 + n_fields, N_ACC))  # A by rows, then rhs by columns
+    acc[:] = 0.0
     if quadratic:
         matq[:] = 0.0
         rhsq[:] = 0.0
@@ -200,7 +232,7 @@ def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, m
             for j in range(lo, hi):
                 _lane_terms(lane, 0, j, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, True)
                 if lane[L_KEEP, 0] > 0.0:
-                    _add_lane(lane, 0, j, dim, n_fields, quadratic, fields, inv_h, mat, rhs, matq, rhsq, basis)
+                    _add_lane(lane, 0, j, dim, n_fields, quadratic, fields, inv_h, acc_at, matq, rhsq, basis)
             continue
         for b0 in range(lo, hi, LANES):
             j0 = lane_start(b0, U(n))
@@ -212,7 +244,12 @@ def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, m
             # list of the kept lanes (whose lane numbers the loads then wait for)
             for l in range(LANES):
                 if lane[L_KEEP, l] > 0.0:
-                    _add_lane(lane, l, j0 + l, dim, n_fields, quadratic, fields, inv_h, mat, rhs, matq, rhsq, basis)
+                    _add_lane(lane, l, j0 + l, dim, n_fields, quadratic, fields, inv_h, acc_at, matq, rhsq, basis)
+    for r in range(dim + 1):
+        for c in range(dim + 1):
+            mat[r, c] = acc[r, c]
+        for c in range(n_fields + 1):
+            rhs[r, c] = acc[dim + 1 + c, r]
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -235,6 +272,9 @@ def point_sampler(dim: int, n_fields: int, kern: int):
     colour sum_j V_j W (the Shepard sum: about 1 inside the fluid, 1/2 on a flat free surface or wall face)
     and the rest interpolated to first order (the module docstring), all over fluid particles only; NaN but
     the colour (0) where no fluid is in reach."""
+    if n_fields > MAX_FIELDS:
+        raise ValueError(f"point_sampler: at most {MAX_FIELDS} fields, not {n_fields}")
+
     @njit(parallel=True, cache=True, error_model="numpy")
     def sample(points, X, fields, rho, mass, kind, origin, cell, ncell, cell_start, prm, out):
         h = prm[P_H]
