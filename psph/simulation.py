@@ -354,10 +354,11 @@ class Simulation:
     def _zone_summary(self) -> dict:
         """What the open boundaries made and deleted in this run (since its start or restart)."""
         c = self.rhs.zones.counts
-        created, deleted, backflow = (int(x) for x in self.dec.sum(np.array([c.created, c.deleted, c.backflow])))
+        created, deleted, backflow, strays = (int(x) for x in
+                                              self.dec.sum(np.array([c.created, c.deleted, c.backflow, c.strays])))
         start, fewest, most = self.n_range
         return {"particles_created": created, "particles_deleted": deleted, "backflow_deleted": backflow,
-                "n_start": start, "n_end": self.n_total, "n_min": fewest, "n_max": most}
+                "outlet_strays_deleted": strays, "n_start": start, "n_end": self.n_total, "n_min": fewest, "n_max": most}
 
     def _loop_signals(self, since_checkpoint: float) -> tuple[bool, bool]:
         """(stop, checkpoint now), the same on every rank: a signal on any rank stops them all, and rank 0's

@@ -3,14 +3,12 @@ DualSPHysics inlet/outlet zones).
 
 A buffer particle b at x_b has a ghost node x_g, its mirror across the zone's plane (the side of the buffer box
 facing the fluid): x_g = x_b but x_g[axis] = 2 plane - x_b[axis], inside the fluid. There the fluid's density and
-velocity and their gradients come from the first-order consistent interpolation of psph.physics.interpolation,
-over fluid particles only (buffers excluded: a buffer must not feed on itself), and the buffer particle takes
-  extrapolated density:   rho_b = rho_g + grad rho_g . (x_b - x_g)   (first order: a pressure gradient
-                          along a channel carries on into the buffer)
-  extrapolated velocity:  v_b = v_g                                   (zero gradient along the flow: the outflow
-                          neither speeds up nor slows down in the buffer)
-Where the interpolation's matrix is near singular the Shepard averages are used (and rho_b = rho_g); with no
-fluid in reach the particle keeps its state. A fixed density is rho0; an imposed velocity is set by
+velocity come from the first-order consistent interpolation of psph.physics.interpolation, over fluid
+particles only (buffers excluded: a buffer must not feed on itself), and the buffer particle takes them as they
+are, rho_b = rho_g and v_b = v_g: no gradient along the flow, so the outflow neither speeds up nor slows down in
+the buffer. (Continuing the density with its gradient, rho_g + grad rho_g . (x_b - x_g), over the up to 4h
+between them doubled channel-2d's profile error at H/20.) Where the interpolation's matrix is near singular
+the Shepard averages are used; with no fluid in reach the particle keeps its state. A fixed density is rho0; an imposed velocity is set by
 psph.zones.runtime from the zone's profile.
 """
 
@@ -27,7 +25,6 @@ from psph.physics.interpolation import fluid_moments, small_array, solve_first_o
 # extrapolated (1) or imposed, then the buffer box lo (3) and hi (3)
 Z_AXIS, Z_PLANE, Z_RHO, Z_VEL, Z_LO, Z_HI = 0, 1, 2, 3, 4, 7
 N_Z = 10
-GRADIENT = 0.0
 SLACK = 1e-9  # m: a particle this near its box still belongs to it
 
 
@@ -83,8 +80,7 @@ def buffer_kernel(dim: int, kern: int):
             for a in range(rhs.shape[1] - 1):
                 v_g[a] = rhs[0, a + 1] / shepard
             if solve_first_order(mat, rhs):  # (each column solved alone: the density's the same without the velocity)
-                # x_b - x_g lies along the axis: 2 (x_b - plane)
-                rho_b = rhs[0, 0] + GRADIENT * rhs[axis + 1, 0] * (xb[axis] - xg[axis])
+                rho_b = rhs[0, 0]
                 for a in range(rhs.shape[1] - 1):
                     v_g[a] = rhs[0, a + 1]
             rho_out[b] = rho_b if zones[z, Z_RHO] > 0.5 else prm[P_RHO0]

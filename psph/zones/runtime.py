@@ -6,6 +6,8 @@ After each step (before migration), on each rank for the particles it owns:
   fluid particle past an outlet's plane  -> outlet buffer
   outlet buffer particle back upstream   -> fluid
   outlet buffer particle past the far side of its box -> deleted
+  outlet buffer particle out of every outlet's box across the flow -> deleted (a stray, counted): it moves by the
+      fluid's velocity, not by wall forces, and one drifting into a wall beside the outlet would leave the domain
 Global ids: a build numbers the S inlet buffer particles last, base + k (psph.cases.build). Each is a slot that
 always holds one buffer particle: when particle gid leaves it, the new one is gid + S. So slot k's particles are
 base + g S + k for generations g = 0, 1, ...: unique for the run, made by whichever rank owns the particle that
@@ -33,6 +35,7 @@ class ZoneCounts:
     created: int = 0
     deleted: int = 0
     backflow: int = 0   # fluid that ran back into an inlet (deleted too, and counted in `deleted`)
+    strays: int = 0     # outlet buffer that drifted out of its box across the flow (in `deleted` too)
 
 
 class OpenBoundaries:
@@ -77,6 +80,7 @@ class OpenBoundaries:
         delete = np.zeros(len(ps), bool)
         new_kind = kind.copy()
         born = []
+        in_an_outlet = np.zeros(len(ps), bool)
         for g in self.zones:
             xi = g.flow_coordinate(pos)
             across = g.across(pos)
@@ -95,6 +99,10 @@ class OpenBoundaries:
                 new_kind[out] = Kind.OUTLET
                 new_kind[returned] = Kind.FLUID
                 delete |= gone
+                in_an_outlet |= across
+        strays = (kind == Kind.OUTLET) & ~in_an_outlet
+        delete |= strays
+        self.counts.strays += int(strays.sum())
         ps["kind"][:] = new_kind
         n_deleted = int(delete.sum())
         if n_deleted:

@@ -69,6 +69,21 @@ def test_outlet_takes_fluid_in_and_deletes_past_its_far_side(tunnel):
     assert (ps["pos"][ps["kind"] == Kind.OUTLET, 0] < OUTLET_PLANE + L).all()
 
 
+def test_outlet_buffer_that_drifts_out_of_its_box_across_the_flow_is_deleted_and_counted(tunnel):
+    """Buffer moves with the fluid's extrapolated velocity, not by wall forces: one that drifted beside the box
+    (into a wall's layers, in a channel) would otherwise leave the domain and stop the run."""
+    case, ps, zones = tunnel
+    outlet = ps["kind"] == Kind.OUTLET
+    bottom = outlet & (ps["pos"][:, 1] < 0.01)
+    ps["pos"][bottom, 1] = -0.002                    # below the box, still short of its far side
+    fluid_below = (ps["kind"] == Kind.FLUID) & (ps["pos"][:, 1] < 0.01) & (ps["pos"][:, 0] < 0.1)
+    ps["pos"][fluid_below, 1] = -0.002               # fluid there is no outlet's business
+    n = len(ps)
+    zones.update(ps, 0.0)
+    assert zones.counts.strays == 4 and zones.counts.deleted == 4 and len(ps) == n - 4
+    assert (ps["kind"][ps["pos"][:, 1] < 0] == Kind.FLUID).all()
+
+
 def test_backflow_into_the_inlet_is_deleted_and_counted(tunnel):
     case, ps, zones = tunnel
     first_column = (ps["kind"] == Kind.FLUID) & (ps["pos"][:, 0] < 0.01)
