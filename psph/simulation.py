@@ -358,7 +358,8 @@ class Simulation:
                                               self.dec.sum(np.array([c.created, c.deleted, c.backflow, c.strays])))
         start, fewest, most = self.n_range
         return {"particles_created": created, "particles_deleted": deleted, "backflow_deleted": backflow,
-                "outlet_strays_deleted": strays, "n_start": start, "n_end": self.n_total, "n_min": fewest, "n_max": most}
+                "outlet_strays_deleted": strays, "n_start": start, "n_end": self.n_total, "n_min": fewest,
+                "n_max": most}
 
     def _loop_signals(self, since_checkpoint: float) -> tuple[bool, bool]:
         """(stop, checkpoint now), the same on every rank: a signal on any rank stops them all, and rank 0's

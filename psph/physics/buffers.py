@@ -8,8 +8,8 @@ particles only (buffers excluded: a buffer must not feed on itself), and the buf
 are, rho_b = rho_g and v_b = v_g: no gradient along the flow, so the outflow neither speeds up nor slows down in
 the buffer. (Continuing the density with its gradient, rho_g + grad rho_g . (x_b - x_g), over the up to 4h
 between them doubled channel-2d's profile error at H/20.) Where the interpolation's matrix is near singular
-the Shepard averages are used; with no fluid in reach the particle keeps its state. A fixed density is rho0; an imposed velocity is set by
-psph.zones.runtime from the zone's profile.
+the Shepard averages are used; with no fluid in reach the particle keeps its state. A fixed density is rho0;
+an imposed velocity is set by psph.zones.runtime from the zone's profile.
 """
 
 from __future__ import annotations

@@ -104,9 +104,7 @@ class Newmark:
             if norm_before <= self.newton.tolerance * scale and it > 1:
                 return self._accept(t1, u, v, a, r_new, energy, it)
             if fresh:
-                self._lu = spla.splu(self._jacobian(k).tocsc())
-                self._tangent_at = (u.copy(), dt)
-                self.factorisations += 1
+                self._factorise(u.copy(), k)
             du = self._lu.solve(-res)
             u = u.copy()
             u[free] += du
@@ -147,6 +145,12 @@ class Newmark:
     def kinetic_energy(self) -> float:
         return 0.5 * float(self.s.mass @ (self.v * self.v))
 
+    def _factorise(self, u, k):
+        """Factorise the Jacobian of tangent k, formed at displacement u (kept, to rebuild it on a restore)."""
+        self._lu = spla.splu(self._jacobian(k).tocsc())
+        self._tangent_at = (u, self.dt)
+        self.factorisations += 1
+
     # -- state, for a changing step and for checkpoints ----------------------------------------------------
     _ARRAYS = ("u", "v", "a", "_r_old", "_reaction")
     _NUMBERS = ("t", "strain_energy", "dissipated", "boundary_work", "iterations")
@@ -186,16 +190,12 @@ class Newmark:
         tangent formed at another dt is dropped, as set_dt would."""
         for k in self._ARRAYS:
             setattr(self, k, np.array(state[k.lstrip("_")], dtype=float))
-        self.t, self.iterations = float(state["t"]), int(state["iterations"])
-        for k in ("strain_energy", "dissipated", "boundary_work"):
-            setattr(self, k, float(state[k]))
+        for k in self._NUMBERS:
+            setattr(self, k, int(state[k]) if k == "iterations" else float(state[k]))
         self._lu = self._tangent_at = None
         if self.newton.reuse_tangent and "tangent_u" in state and float(state["tangent_dt"]) == self.dt:
             u = np.array(state["tangent_u"], dtype=float)
-            k = self.s.internal(u, want_tangent=True)[1]
-            self._lu = spla.splu(self._jacobian(k).tocsc())
-            self._tangent_at = (u, self.dt)
-            self.factorisations += 1
+            self._factorise(u, self.s.internal(u, want_tangent=True)[1])
 
 
 def solve_static(structure, load_steps: int = 10, newton: NewtonSettings = NewtonSettings(), load_scale: float = 1.0):
