@@ -11,6 +11,8 @@ import numpy as np
 
 from psph.cases.build import count_particles
 from psph.config import Case
+from psph.coupling.films import Films
+from psph.coupling.structure import reference_polyline
 from psph.kernels import KERNELS, normalisation
 from psph.kinds import Kind
 from psph.neighbours import Grid, sort_by_cell
@@ -44,7 +46,12 @@ def switches_for(case: Case) -> fluid.Switches:
     return fluid.Switches(dim=case.dim, kernel=KERNELS[n.kernel], viscosity=VISCOSITY[n.viscosity],
                           sps=n.sps, diffusion=DIFFUSION[n.density_diffusion], shifting=n.shifting != "none",
                           dbc_walls=n.boundary == "dbc", float32=n.precision == "float32",
-                          open_boundaries=bool(case.inlets or case.outlets))
+                          open_boundaries=bool(case.inlets or case.outlets), films=has_films(case))
+
+
+def has_films(case: Case) -> bool:
+    """Film walls, or a structure in the fluid (a film with a thickness)."""
+    return any(w.type == "film" for w in case.walls) or case.structure is not None
 
 
 def neighbour_grid(case: Case) -> Grid:
@@ -99,6 +106,10 @@ class PhaseTimes:
     # refresh of the ghosts' copies
     buffer_state: float = 0.0
     buffer_halo: float = 0.0
+    # bodies and films, parts of `interaction`: the fluid's forces on the body particles; and the relabelling of the
+    # fluid's film sides after each step (outside the right-hand side)
+    body_forces: float = 0.0
+    film_labels: float = 0.0
 
 
 class FluidRHS:
@@ -109,23 +120,27 @@ class FluidRHS:
         self.dec = decomposition
         self.grid = neighbour_grid(case)
         self.kernel = fluid.rates_kernel(self.sw)
-        self.mdbc = case.numerics.boundary == "mdbc" and bool(case.walls)
+        self.mdbc = case.numerics.boundary == "mdbc" and (bool(case.walls) or case.structure is not None)
         self.no_slip = self.mdbc and case.numerics.no_slip
         quadratic = case.numerics.no_slip_rule == "quadratic"
-        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip, quadratic, self.sw.open_boundaries)
-                            if self.mdbc else None)
+        self.wall_kernel = (mdbc_kernel(case.dim, self.sw.kernel, self.no_slip, quadratic, self.sw.open_boundaries,
+                                        self.sw.films) if self.mdbc else None)
         # open boundaries: the buffers' state once a step (evaluate), the crossings after it (the integrator)
         self.zones = OpenBoundaries(case, count_particles(case)) if self.sw.open_boundaries else None
         self.buffer_kernel = buffer_kernel(case.dim, self.sw.kernel) if self.zones else None
         self.sliding = any(w.sliding for w in case.walls)
-        self.body_kernel = body_force_kernel(case.dim, self.sw.kernel, self.sw.viscosity) if case.bodies else None
+        self.body_kernel = (body_force_kernel(case.dim, self.sw.kernel, self.sw.viscosity, self.sw.films)
+                            if case.bodies else None)
+        # thin films: the fluid's side labels, relabelled after each step (the integrator)
+        moving = reference_polyline(case) if case.structure is not None else None
+        self.films = Films(case, moving) if self.sw.films else None
         self.times = PhaseTimes()
 
     @property
     def halo_fields(self) -> tuple:
         # not velv: the wall state computes it from the velocities, and refreshes the ghosts' copies after
         return (HALO_FIELDS + (("offset",) if self.mdbc else ()) + (("tau",) if self.sw.sps else ())
-                + (("slide",) if self.sliding else ()))
+                + (("slide",) if self.sliding else ()) + (("side",) if self.films else ()))
 
     def neighbourhood(self, ps: ParticleSet, names, reorder: bool = True
                       ) -> tuple[dict, np.ndarray, np.ndarray | None, np.ndarray]:
@@ -167,10 +182,11 @@ class FluidRHS:
             ps.permute(order)
         return cell_start
 
-    def evaluate(self, ps: ParticleSet, reorder: bool = True, buffers: bool = True) -> Rates:
+    def evaluate(self, ps: ParticleSet, reorder: bool = True, buffers: bool = True, bodies: bool = True) -> Rates:
         """Rates for the owned particles of `ps`, which this first sorts into canonical order (in place;
         see `neighbourhood` for `reorder`). `buffers`: extrapolate the open boundaries' buffer state (once a step
-        is enough: the step's second evaluation keeps the first's)."""
+        is enough: the step's second evaluation keeps the first's). `bodies`: the fluid's forces on the body
+        particles (rates.body), where the case has bodies."""
         case, grid = self.case, self.grid
         arr, active, perm, cell_start = self.neighbourhood(ps, self.halo_fields, reorder)
         n_own = len(ps)
@@ -199,15 +215,17 @@ class FluidRHS:
         divr = np.zeros(n_own) if sw.shifting else _DUMMY1
         with numba.parallel_chunksize(work_item_chunks(n, numba.get_num_threads())):
             # (a float32 kernel gets its copies of what its lanes read from the kernel's wrapper)
-            self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], active, dest,
+            self.kernel(X, V, VV, arr["rho"], arr["mass"], p, c, arr["kind"], self._sides(arr), active, dest,
                         arr["tau"] if sw.sps else _DUMMY2, X,
                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm,
                         acc, drho, signal, tau_new, gradc, divr)
         rates = Rates(acc, drho, signal, tau_new if sw.sps else None,
                       gradc if sw.shifting else None, divr if sw.shifting else None)
-        if self.body_kernel is not None:
-            rates.body = body_pair_forces(self.body_kernel, ps["body"], arr, VV, p, c, active, dest, grid,
-                                          cell_start, self.prm)
+        if self.body_kernel is not None and bodies:
+            t4 = time.perf_counter()
+            rates.body = body_pair_forces(self.body_kernel, ps["body"], arr, VV, p, c, self._sides(arr), active, dest,
+                                          grid, cell_start, self.prm)
+            self.times.body_forces += time.perf_counter() - t4
         tm = self.times
         tm.interaction += time.perf_counter() - t3
         tm.evaluations += 1
@@ -219,8 +237,8 @@ class FluidRHS:
         grid = self.grid
         rho_w = arr["rho"].copy()
         velv = arr["vel"].copy() if self.no_slip else arr["vel"]  # fluid: its own velocity
-        self.wall_kernel(arr["pos"], arr["vel"], surface, arr["rho"], arr["mass"], arr["kind"], active, arr["offset"],
-                         grid.origin, grid.cell, grid.ncell, cell_start, self.prm, rho_w, velv)
+        self.wall_kernel(arr["pos"], arr["vel"], surface, arr["rho"], arr["mass"], arr["kind"], self._sides(arr),
+                         active, arr["offset"], grid.origin, grid.cell, grid.ncell, cell_start, self.prm, rho_w, velv)
         self._keep_own(ps, arr, {"rho": rho_w, "velv": velv} if self.no_slip else {"rho": rho_w}, active, perm)
 
     def _buffer_state(self, ps, arr, active, perm, cell_start):
@@ -248,6 +266,10 @@ class FluidRHS:
             ps[k][own] = v[:, active].T if k in ROW_FIELDS else v[active]
         names = tuple(new)
         arr.update(_merged(ps, self.dec.refresh(ps, names), names, perm))
+
+    def _sides(self, arr):
+        """The film side labels of the merged particles (a placeholder without films)."""
+        return arr["side"] if self.films else _DUMMY1
 
     def _surface_velocity(self, arr):
         """The velocity of every particle's surface as (dim, n) rows: the motion, plus a sliding wall's slide."""

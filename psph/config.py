@@ -12,6 +12,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
+from psph.coupling.settings import STRUCTURE_SECTIONS, Coupling, parse_structure
 from psph.errors import CaseError
 from psph.schema import (MAX_COUNT, CaseInfo, RunOutput, build_table, changed_keys, check_vector, did_you_mean,
                          spec, suggest)
@@ -59,8 +60,10 @@ class Fluid:
 @dataclass(frozen=True, kw_only=True)
 class Wall:
     """Boundary particles: `box` is a tank shell around [min, max]; `block` a slab with a given face (or, without
-    one, standing free in the fluid); `disk` a filled disk (3D: a cylinder along z) the fluid may cover."""
-    type: str = spec(choices=("box", "block", "disk"), doc="box (tank around min..max), block or disk")
+    one, standing free in the fluid); `disk` a filled disk (3D: a cylinder along z) the fluid may cover; `film` a
+    surface far thinner than dp with fluid on both faces (psph.coupling.films)."""
+    type: str = spec(choices=("box", "block", "disk", "film"), doc="box (tank around min..max), block, disk or "
+                                                                  "film (a thin plate along a polyline)")
     min: tuple = spec([], doc="box: inner lower corner; block: lower corner, m")
     max: tuple = spec([], doc="box: inner upper corner; block: upper corner, m")
     layers: int = spec(3, minimum=1, doc="particle layers of a box wall")
@@ -70,6 +73,8 @@ class Wall:
     centre: tuple = spec([], doc="disk: its centre, m (3D: the middle of the cylinder's axis, along z)")
     radius: float = spec(0.0, minimum=0.0, doc="disk: radius, m")
     length: float = spec(0.0, minimum=0.0, doc="3D disk: the cylinder's length along z, m")
+    points: tuple = spec([], items="point", doc="film: the polyline of its mid-surface, m; its +side is to the "
+                                                "right of the direction of travel")
     body: str = spec("", doc="the [[bodies]] name this wall belongs to: the fluid's force on it is reported "
                              "('' = none)")
     velocity: tuple = spec([], doc="constant wall velocity, m/s")
@@ -265,6 +270,8 @@ class Case:
     inlets: tuple = ()
     outlets: tuple = ()
     bodies: tuple = ()
+    structure: Any = None      # a psph.solid.config.SolidCase: the structure in the fluid (psph.coupling)
+    coupling: Coupling | None = None
 
     @property
     def dim(self) -> int:
@@ -337,6 +344,10 @@ def wall_extent(case: Case, wall: Wall) -> tuple[tuple, tuple]:
         return box_wall_extent(case, wall)
     if wall.type == "disk":
         return disk_box(case, wall)
+    if wall.type == "film":
+        from psph.coupling.films import film_extent
+
+        return film_extent(case, wall)
     return tuple(wall.min), tuple(wall.max)
 
 
@@ -345,7 +356,7 @@ def _block_in_wall(case: Case, block: Block, wall: Wall) -> bool:
     extent less the inner box; a part of the block deeper than a quarter spacing counts. A disk takes the place
     of the fluid it covers (its lattice checked by _check_disk_lattice)."""
     tol = 0.25 * case.numerics.dp
-    if wall.type == "disk":
+    if wall.type in ("disk", "film"):   # a film's faces lie among the other face's fluid, by design
         return False
     lo, hi = wall_extent(case, wall)
     cut_lo = [max(block.min[a], lo[a]) for a in range(case.dim)]
@@ -485,6 +496,17 @@ def _validation_problem(case: Case) -> tuple[str, str] | None:
             return ("the Turek-Hron CFD reference is a 2D channel with one body (cylinder + flag) fed by an inlet at "
                     "mean speed 0.2 (CFD1), 1 (CFD2) or 2 m/s (CFD3)", "give one [[bodies]] table and an [[inlets]] "
                     "table with one of those speeds")
+    if v == "thin_plate" and not (case.dim == 2 and case.bodies and any(case.gravity)
+                                   and any(w.type == "film" for w in case.walls)):
+        return ("the thin-plate reference is a 2D film wall holding water under gravity, the fluid's force on it "
+                "reported by a body", "give a [[walls]] table with type = 'film' and body = NAME, a [[bodies]] "
+                "table NAME, and fluid.gravity")
+    if v == "elastic_plate" and not (case.structure is not None and case.structure.solid.clamped == "both"
+                                      and any(case.gravity)):
+        return ("the elastic-plate reference is a strip clamped at both ends under water and gravity",
+                "give a [solid] with clamped = 'both', a [coupling] table and fluid.gravity")
+    if v in ("elastic_gate", "turek_hron_fsi") and case.structure is None:
+        return f"the {v} reference is a structure in the fluid", "give [solid] and [coupling] tables"
     if v == "taylor_green":
         fills = len(fl.blocks) == 1 and all(abs(fl.blocks[0].min[a] - case.domain.min[a]) < 1e-12
                                             and abs(fl.blocks[0].max[a] - case.domain.max[a]) < 1e-12
@@ -500,7 +522,8 @@ def num_laminar(case: Case) -> bool:
 
 
 FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break", "cavity", "channel",
-                     "wind_tunnel", "turek_hron_cfd")
+                     "wind_tunnel", "turek_hron_cfd", "thin_plate", "elastic_plate",
+                     "elastic_gate", "turek_hron_fsi")
 
 
 def _validate_grid(case: Case) -> None:
@@ -601,6 +624,7 @@ def _validate(case: Case) -> None:
     _validate_hydrostatic(case)
     _validate_probes(case)
     _validate_bodies(case)
+    _validate_coupling(case)
     problem = _validation_problem(case)
     if problem:
         raise CaseError("case.validation", *problem)
@@ -609,6 +633,12 @@ def _validate(case: Case) -> None:
 def _validate_wall_shape(case: Case, path: str, w: Wall) -> None:
     """A box or a block is given by its corners; a disk by its centre and radius (and its length, in 3D)."""
     dim, dp = case.dim, case.numerics.dp
+    if w.type == "film":
+        from psph.coupling.films import validate_film
+
+        return validate_film(case, path, w)
+    if w.points:
+        raise CaseError(f"{path}.points", f"is for a film, not a {w.type}", "remove it, or set type = 'film'")
     if w.type != "disk":
         for key, corner in (("min", "lower"), ("max", "upper")):
             if not getattr(w, key):
@@ -980,9 +1010,30 @@ def _validate_bodies(case: Case) -> None:
                 raise CaseError(f"{path}.moment_centre", f"lies outside the domain along {'xyz'[a]} "
                                                          f"({lo[a]:g} .. {hi[a]:g} m)", "move it inside [domain]")
         _validate_body_references(case, path, b)
-        if not any(w.body == b.name for w in case.walls):
+        coupled = case.coupling is not None and case.coupling.body == b.name
+        if not coupled and not any(w.body == b.name for w in case.walls):
             raise CaseError(path, f"no wall belongs to body {b.name!r}", f"set body = {b.name!r} on its walls, "
                                                                          "or remove the body")
+
+
+def _validate_coupling(case: Case) -> None:
+    """A structure in the fluid: a 2D strip, its body one of [[bodies]] and no wall's, under mDBC walls."""
+    if case.structure is None:
+        return
+    c = case.coupling
+    if case.dim != 2:
+        raise CaseError("[solid]", "a structure in the fluid is a 2D strip for now", "set case.dim = 2")
+    if case.structure.solid.model != "beam":
+        raise CaseError("solid.model", "the fluid couples to the beam model of a strip for now", "set it to 'beam'")
+    if c.body not in {b.name for b in case.bodies}:
+        raise CaseError("coupling.body", f"{c.body!r} is not a body of [[bodies]]",
+                        did_you_mean(c.body, [b.name for b in case.bodies])
+                        or f"add a [[bodies]] table with name = {c.body!r}")
+    if any(w.body == c.body for w in case.walls):
+        raise CaseError("coupling.body", f"{c.body!r} is also a wall's body: the structure's loads would mix with "
+                                         "the wall's", "give the structure a body of its own")
+    if case.numerics.boundary != "mdbc":
+        raise CaseError("numerics.boundary", "a structure's faces are mDBC walls", "set numerics.boundary = 'mdbc'")
 
 
 def _validate_body_references(case: Case, path: str, b: Body) -> None:
@@ -1022,7 +1073,7 @@ def parse_case(doc: dict):
     solid = _solid_config()
     if solid.is_structure_case(doc):
         return solid.parse_solid_case(doc)
-    allowed = set(SECTIONS) | set(LISTS)
+    allowed = set(SECTIONS) | set(LISTS) | set(STRUCTURE_SECTIONS) | {"coupling"}
     for key in doc:
         if key not in allowed:
             raise CaseError(key, "unknown section", suggest(key, allowed))
@@ -1036,6 +1087,12 @@ def parse_case(doc: dict):
         if not isinstance(tables, list):
             raise CaseError(name, f"expected [[{name}]] tables")
         parts[name] = tuple(build_table(cls, t, f"{name}[{i}]") for i, t in enumerate(tables))
+    if "solid" in doc:
+        if "coupling" not in doc:
+            raise CaseError("[coupling]", "missing section: a structure in the fluid needs it",
+                            "add a [coupling] table with body = NAME (a [[bodies]] name)")
+        parts["coupling"] = build_table(Coupling, doc["coupling"], "coupling")
+    parts["structure"] = parse_structure(doc, doc.get("case", {}), parts["run"].t_end)
     case = Case(**parts)
     _validate(case)
     return case

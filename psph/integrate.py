@@ -13,13 +13,15 @@ Time step (Monaghan & Kos 1999, Morris et al. 1997):
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from numba import njit, prange
 
 from psph.assemble import FluidRHS, Rates
-from psph.cases.build import wall_motion
+from psph.cases.build import structure_first_gid, wall_motion
 from psph.config import expected_max_speed
+from psph.coupling.structure import CoupledStructure
 from psph.kinds import Kind
 from psph.particles import ParticleSet, copy_of
 
@@ -129,6 +131,9 @@ class Integrator:
         # the fluid's forces on the bodies' particles from the evaluation whose accelerations moved the fluid over
         # the last step (symplectic: the second, at t + dt/2; Verlet: its one); None before a step or without bodies
         self.last_body_forces = None
+        # a structure in the fluid (psph.coupling): advanced once a step under the fluid's force
+        self.structure = (CoupledStructure(case, decomposition, structure_first_gid(case))
+                          if case.structure is not None else None)
 
     # ---- time step --------------------------------------------------------------------------
     def time_step(self, ps: ParticleSet, rates: Rates) -> float:
@@ -170,7 +175,7 @@ class Integrator:
         return self._verlet(ps, t, step_index)
 
     def _symplectic(self, ps: ParticleSet, t: float) -> float:
-        rates = self.rhs.evaluate(ps)
+        rates = self.rhs.evaluate(ps, bodies=False)   # the loads of a step are those of its second evaluation
         self._update_tau(ps, rates)
         dt = self.time_step(ps, rates)
         for k in ("pos", "vel", "rho"):
@@ -189,6 +194,8 @@ class Integrator:
         # moves them with their velocity at t anyway, and a second extrapolation cost a sixth of the step
         rates = self.rhs.evaluate(ps, reorder=False, buffers=False)
         self._keep_body_forces(rates, t + half)
+        if self.structure is not None:   # from t to t + dt under the force at t + dt/2
+            self.structure.exchange(rates.body, t, dt)
         self._update_tau(ps, rates)
         _density_corrector(ps["rho"], ps["rho_n"], rates.drho, dt, ps["kind"], self.dbc, self.rho0)
         _corrector(ps["vel"], ps["pos"], ps["vel_n"], ps["pos_n"], rates.acc, dt)
@@ -199,6 +206,7 @@ class Integrator:
         self._move_walls(ps, t + dt)
         if self.rhs.zones:
             self.rhs.zones.update(ps, t + dt)
+        self._after_step(ps)
         self.dec.migrate(ps)
         return dt
 
@@ -207,6 +215,8 @@ class Integrator:
         self._keep_body_forces(rates, t)
         self._update_tau(ps, rates)
         dt = self.time_step(ps, rates)
+        if self.structure is not None:   # from t to t + dt under the force at t
+            self.structure.exchange(rates.body, t, dt)
         fl = ps["kind"] == Kind.FLUID
         euler = step_index % self.case.numerics.verlet_euler_every == 0
         v, rho = ps["vel"], ps["rho"]
@@ -223,10 +233,21 @@ class Integrator:
         if rates.gradc is not None:
             self._shift(ps, rates, dt, fl)
         self._move_walls(ps, t + dt)
+        self._after_step(ps)
         self.dec.migrate(ps)
         return dt
 
     # ---- helpers -----------------------------------------------------------------------------
+    def _after_step(self, ps):
+        """The structure's particles on its new shape, and the fluid's film sides relabelled."""
+        if self.structure is not None:
+            self.structure.place(ps)
+            self.rhs.films.move(self.structure.points)
+        if self.rhs.films:
+            t0 = time.perf_counter()
+            self.rhs.films.update(ps)
+            self.rhs.times.film_labels += time.perf_counter() - t0
+
     def _set_density(self, ps, new_rho):
         """Fluid takes the new density; DBC walls too, but never below rho0 (a wall does not pull)."""
         _density_into(ps["rho"], new_rho, ps["kind"], self.dbc, self.rho0)

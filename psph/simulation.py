@@ -74,6 +74,9 @@ class Simulation:
         self.n_range = [self.n_total, self.n_total, self.n_total]   # at the start, the fewest, the most
         self.rhs = FluidRHS(case, self.dec)
         self.integrator = Integrator(case, self.rhs, self.dec)
+        self.structure = self.integrator.structure   # a structure in the fluid (psph.coupling), or None
+        if restart is not None and self.structure is not None:
+            self._restore_structure(restart)
         self.body_forces = BodyForces(case, self.dec) if case.bodies else None   # what a coupled body calls
         self.load_log = LoadLog(case)
         self.guard = StabilityGuard(case, self.dec)
@@ -83,6 +86,8 @@ class Simulation:
             if problem:
                 raise CheckpointError(f"checkpoint {restart} holds a state the run cannot continue from: {problem}")
         self.observer = make_observer(case)
+        if self.integrator.structure is not None:
+            self.observer.attach(self.integrator.structure)
         self.pictures = RunPictures(case, self.out / PICTURES, enabled=self.root and case.run.pictures)
         self.probes = make_probes(case, self.rhs, self.dec, self.out, self.t,
                                   self.step_index if restart is not None else None)
@@ -123,7 +128,7 @@ class Simulation:
                             "restart with the case the checkpoint was written with")
         self.ps = expected   # the fields a fresh start of this case would hold, to check the file against
         self._add_state_fields()
-        unused = hdf5.check_against(path, fields, expected.fields, constant=STEADY_FIELDS,
+        unused = hdf5.check_against(path, fields, expected.fields, constant=self._steady_fields(),
                                     open_boundaries=bool(self.case.inlets or self.case.outlets))
         if unused:
             self.notes.append(f"checkpoint {path}: dataset(s) {', '.join(unused)} not used by this case, ignored")
@@ -151,6 +156,20 @@ class Simulation:
         self.ps = self._own_part(ParticleSet(fields))
         self._add_state_fields()
         return self.ps
+
+    def _steady_fields(self) -> tuple:
+        """STEADY_FIELDS, less the mDBC offsets where a structure's particles turn with it."""
+        return tuple(k for k in STEADY_FIELDS if k != "offset" or self.case.structure is None)
+
+    def _restore_structure(self, path):
+        state = hdf5.read_structure_state(path)
+        if state is None:
+            raise CheckpointError(f"checkpoint {path} holds no state of the case's structure: restart with the case "
+                                  "the checkpoint was written with")
+        self.structure.restore_state(state)
+
+    def _structure_state(self) -> dict | None:
+        return self.structure.save_state() if self.structure is not None and self.root else None
 
     def gathered(self) -> dict | None:
         """All particles on rank 0, ordered by global id (rank-count independent output); None elsewhere."""
@@ -240,11 +259,11 @@ class Simulation:
     def write_checkpoint(self):
         g = self.gathered()
         if self.root:
-            self._write_checkpoint_file(self.out / CHECKPOINT, g, self._counters())
+            self._write_checkpoint_file(self.out / CHECKPOINT, g, self._counters(), self._structure_state())
 
-    def _write_checkpoint_file(self, path, fields, counters):
+    def _write_checkpoint_file(self, path, fields, counters, structure=None):
         attrs = dict(counters, dim=self.case.dim, case_name=self.case.case.name, pvd=json.dumps(counters["pvd"]))
-        hdf5.write_checkpoint(path, fields, attrs, self.case_toml)
+        hdf5.write_checkpoint(path, fields, attrs, self.case_toml, structure)
 
     # ---- the loop ------------------------------------------------------------------------
     def _done(self, start_step: int) -> bool:
@@ -293,6 +312,8 @@ class Simulation:
                 self.guard.check(self.ps, self.step_index, self.t, dt)
                 if self.step_index - start_step > 1:  # the first step also loads the cached kernels
                     steady.append(time.perf_counter() - step_t0)
+                else:
+                    self._coupling_base = self._coupling_seconds()
                 if self.t >= self.next_series or self.series_interval == 0:
                     row = self._diagnostics()
                     row["dt"] = dt
@@ -334,6 +355,8 @@ class Simulation:
         if status == "completed":
             self.pairs_sampled.append(self._pair_count())
         summary = self._summary(status, message, wall, start_step, float(np.median(steady)) if steady else None)
+        if self.structure is not None or self.rhs.films:
+            summary["coupling"] = self._coupling_summary(sum(steady))
         if self.root:
             write_summary(self.out, summary)
             self.series.close()
@@ -344,6 +367,24 @@ class Simulation:
                 self.say(f"{status}: {self.step_index - start_step} steps to t = {self.t:.6g} s in {wall:.1f} s "
                          f"({summary['particle_steps_per_second']:.3g} particle-steps/s); output in {self.out}")
         return summary
+
+    def _coupling_seconds(self) -> dict:
+        """Wall seconds of the coupling's parts so far on this rank: the fluid's forces on the body particles, the
+        film sides' relabelling, and a structure's exchange, step and particle placement."""
+        tm = self.rhs.times
+        out = {"body_forces": tm.body_forces, "film_labels": tm.film_labels}
+        if self.structure is not None:
+            out.update(self.structure.seconds)
+        return out
+
+    def _coupling_summary(self, step_seconds: float) -> dict:
+        """Each coupling part's seconds over the steps after the first (rank 0's), and its fraction of them."""
+        base = getattr(self, "_coupling_base", None) or {k: 0.0 for k in self._coupling_seconds()}
+        seconds = {k: v - base[k] for k, v in self._coupling_seconds().items()}
+        total = sum(seconds.values())
+        fraction = {k: v / step_seconds if step_seconds > 0 else 0.0 for k, v in seconds.items()}
+        return {"seconds": seconds, "step_seconds": step_seconds, "fraction_of_step": fraction,
+                "total_fraction": total / step_seconds if step_seconds > 0 else 0.0}
 
     def _count_particles(self):
         """The particle count, which open boundaries change."""
@@ -381,11 +422,12 @@ class Simulation:
         """The state before a step, for a checkpoint should the step diverge. Only the fields a step changes
         are copied; the others (STEADY_FIELDS: mass, kind, wall groups, mDBC offsets, sliding velocities) are
         taken by id from the state after the step when needed."""
-        steady = () if self.rhs.zones else STEADY_FIELDS   # particles come and go: nothing to match by id
-        return self._counters(), {k: v.copy() for k, v in self.ps.fields.items() if k not in steady}
+        steady = () if self.rhs.zones else self._steady_fields()   # particles come and go: nothing to match by id
+        return (self._counters(), {k: v.copy() for k, v in self.ps.fields.items() if k not in steady},
+                self._structure_state())
 
     def _write_last_good(self, last_good):
-        counters, saved = last_good
+        counters, saved, structure = last_good
         steady = {k: v for k, v in self.ps.fields.items() if k in STEADY_FIELDS and k not in saved}
         steady["gid"] = self.ps["gid"]
         g_saved, g_steady = self.dec.gather(saved), self.dec.gather(steady)
@@ -393,7 +435,7 @@ class Simulation:
             fields = hdf5.ordered_by_id(g_saved)
             fields.update({k: v for k, v in hdf5.ordered_by_id(g_steady).items() if k != "gid"})
             path = self.out / LAST_GOOD
-            self._write_checkpoint_file(path, fields, counters)
+            self._write_checkpoint_file(path, fields, counters, structure)
             self.say(f"last good state (step {counters['step']}, t = {counters['time']:.6g} s) kept in {path}: "
                      f"a checkpoint, for --restart (e.g. with a smaller numerics.cfl)")
 
@@ -480,6 +522,7 @@ class Simulation:
             "halo_fraction": self.dec.ghost_ratio_sum / max(self.dec.halos, 1),
             "rebalances": self.dec.rebalances,
             **({"open_boundaries": self._zone_summary()} if self.rhs.zones else {}),
+            **({"films": {"side_flips": int(self.dec.sum(self.rhs.films.side_flips))}} if self.rhs.films else {}),
             "status": status, "message": message, "metrics": metrics,
             **({"bodies": self.load_log.summary()} if self.case.bodies else {}),
             "psph_version": __version__, "python": sys.version.split()[0],

@@ -8,6 +8,8 @@ import numpy as np
 
 from psph.cases.disk import DiskLattice, disk_covers, disk_lattice, disk_surface
 from psph.config import Block, Case, Wall, box_wall_extent, disk_box, wall_layers_for
+from psph.coupling.films import film_particle_count, film_particles, film_walls, initial_sides
+from psph.coupling.structure import reference_polyline, structure_layout, structure_particles
 from psph.kinds import KIND_DTYPE, Kind
 from psph.zones.geometry import build_order, imposed_velocity, zone_geometries
 from psph.particles import ParticleSet
@@ -49,11 +51,8 @@ def count_particles(case: Case) -> int:
     """The number of particles build_particles makes, counted from the lattice without building it (for the
     memory check before a build)."""
     dp = case.numerics.dp
-    total = (sum(lattice_count(b.min, b.max, dp) for b in case.fluid.blocks)
-             + sum(lattice_count(g.lo, g.hi, dp) for g in zone_geometries(case)))
-    total -= sum(d.covered_count(b.min, _shape(b.min, b.max, dp)) for b in case.fluid.blocks
-                 for d in _disks_covering(case, b))
-    return total + sum(count_wall_particles(case, w) for w in case.walls)
+    total = structure_first_gid(case) + sum(lattice_count(g.lo, g.hi, dp) for g in zone_geometries(case))
+    return total + (len(structure_layout(case, reference_polyline(case))) if case.structure is not None else 0)
 
 
 def count_wall_particles(case: Case, w: Wall) -> int:
@@ -63,6 +62,8 @@ def count_wall_particles(case: Case, w: Wall) -> int:
         return lattice_count(w.min, w.max, dp)
     if w.type == "disk":
         return _disk(case, w).count
+    if w.type == "film":
+        return film_particle_count(case, w)
     lo, hi, ext_lo, ext_hi = _box_extent(case, w)
     outer, inner = 1, 1
     for a in range(case.dim):
@@ -152,7 +153,10 @@ def fluid_lattice(case: Case, block: Block) -> np.ndarray:
 WALL_BUILDERS = {"box": box_wall, "block": block_wall, "disk": disk_wall}
 
 
-def _hydrostatic_pressure(case: Case, pos: np.ndarray, fluid_pos: np.ndarray) -> np.ndarray:
+def _hydrostatic_pressure(case: Case, pos: np.ndarray, fluid_pos: np.ndarray, block_top=None) -> np.ndarray:
+    """p = rho0 |g| (surface - height), the surface fluid.free_surface_height, else the fluid's top edge; with
+    films (block_top: each particle's own block's top, nan off the fluid), each block's own (the two faces of a
+    film hold water at different depths)."""
     g = np.array(case.gravity, float)
     gmag = float(np.linalg.norm(g))
     up = -g / gmag
@@ -160,7 +164,24 @@ def _hydrostatic_pressure(case: Case, pos: np.ndarray, fluid_pos: np.ndarray) ->
     surface = case.fluid.free_surface_height
     if math.isnan(surface):
         surface = float((fluid_pos @ up).max()) + 0.5 * case.numerics.dp
+        if block_top is not None:
+            surface = np.where(np.isnan(block_top), surface, block_top)
     return np.maximum(case.fluid.rho0 * gmag * (surface - height), 0.0)
+
+
+def _block_tops(case: Case, counts: list, n: int) -> np.ndarray | None:
+    """Per particle of the n (the fluid blocks' first, `counts` each), the top edge of its own block's lattice
+    along -gravity; nan past the fluid. None without gravity."""
+    g = np.array(case.gravity, float)
+    if not g.any():
+        return None
+    up = -g / np.linalg.norm(g)
+    tops = []
+    for b, k in zip(case.fluid.blocks, counts):
+        pts = fluid_lattice(case, b)
+        tops.append(np.full(k, float((pts @ up).max()) + 0.5 * case.numerics.dp))
+    tops.append(np.full(n - sum(counts), np.nan))
+    return np.concatenate(tops)
 
 
 def wetted_walls(case: Case, pos: np.ndarray, kind: np.ndarray) -> np.ndarray:
@@ -211,9 +232,15 @@ def build_particles(case: Case) -> ParticleSet:
         offset.append(np.zeros_like(pts))
     _, group_vel = wall_motion(case, 0.0)
     slide = [np.zeros_like(p) for p in pos]
+    wall_side = [np.zeros(len(p)) for p in pos]   # the film face a wall particle serves (psph.coupling.films)
+    film_index = {id(w): f for f, w in film_walls(case)}
     wall_rows = []   # each wall's first row and particle count
     for i, w in enumerate(case.walls):
-        pts, off = WALL_BUILDERS[w.type](case, w)
+        if w.type == "film":
+            pts, off, face = film_particles(case, w, film_index[id(w)])
+        else:
+            (pts, off), face = WALL_BUILDERS[w.type](case, w), 0.0
+        wall_side.append(np.broadcast_to(face, (len(pts),)))
         wall_rows.append((sum(len(q) for q in pos), len(pts)))
         g = i + 1 if w.moving else 0
         pos.append(pts)
@@ -222,6 +249,17 @@ def build_particles(case: Case) -> ParticleSet:
         kind.append(np.full(len(pts), Kind.WALL, KIND_DTYPE))
         group.append(np.full(len(pts), g, np.int16))
         offset.append(off)
+    structure_rows = None
+    if case.structure is not None:   # after the walls (structure_first_gid counts them)
+        pts, off, face = structure_particles(case, len(film_index))
+        structure_rows = (sum(len(q) for q in pos), len(pts))
+        pos.append(pts)
+        vel.append(np.zeros_like(pts))
+        slide.append(np.zeros_like(pts))
+        kind.append(np.full(len(pts), Kind.WALL, KIND_DTYPE))
+        group.append(np.zeros(len(pts), np.int16))
+        offset.append(off)
+        wall_side.append(face)
     for g in build_order(zone_geometries(case)):   # outlets, then inlets: the inlets' ids come last
         pts = lattice(g.lo, g.hi, dp)
         pos.append(pts)
@@ -230,7 +268,10 @@ def build_particles(case: Case) -> ParticleSet:
         kind.append(np.full(len(pts), g.kind, KIND_DTYPE))
         group.append(np.zeros(len(pts), np.int16))
         offset.append(np.zeros_like(pts))
+        wall_side.append(np.zeros(len(pts)))
+    counts = [len(q) for q in pos[:len(case.fluid.blocks)]]
     pos = np.concatenate(pos)
+    block_top = _block_tops(case, counts, len(pos)) if film_index or structure_rows else None
     kind = np.concatenate(kind)
     vel = np.concatenate(vel)
     if case.fluid.jitter:   # the same seed on every rank: each builds the same particles
@@ -239,7 +280,7 @@ def build_particles(case: Case) -> ParticleSet:
         pos[fl] += rng.uniform(-case.fluid.jitter, case.fluid.jitter, pos[fl].shape) * dp
     p = np.full(len(pos), 0.0)
     if case.fluid.hydrostatic_start:
-        p = _hydrostatic_pressure(case, pos, pos[kind == Kind.FLUID])
+        p = _hydrostatic_pressure(case, pos, pos[kind == Kind.FLUID], block_top)
         p[(kind == Kind.WALL) & ~wetted_walls(case, pos, kind)] = 0.0
     if case.fluid.initial_flow == "taylor_green":
         fl = kind == Kind.FLUID
@@ -257,20 +298,35 @@ def build_particles(case: Case) -> ParticleSet:
         fields.update(group=np.concatenate(group), pos_ref=pos.copy())
     if any(w.sliding for w in case.walls):
         fields["slide"] = np.concatenate(slide)
-    if num.boundary == "mdbc" and case.walls:
+    if num.boundary == "mdbc" and (case.walls or case.structure is not None):
         fields["offset"] = np.concatenate(offset)
     if case.bodies:
-        fields["body"] = body_numbers(case, n, wall_rows)
+        fields["body"] = body_numbers(case, n, wall_rows, structure_rows)
+    if film_index or structure_rows:
+        moving = reference_polyline(case) if structure_rows else None
+        fields["side"] = initial_sides(case, pos, kind, np.concatenate(wall_side), moving)
     return ParticleSet(fields)
 
 
-def body_numbers(case: Case, n: int, wall_rows) -> np.ndarray:
-    """Each particle's body: k + 1 on the walls of case.bodies[k], 0 elsewhere."""
+def body_numbers(case: Case, n: int, wall_rows, structure_rows=None) -> np.ndarray:
+    """Each particle's body: k + 1 on the walls (and the structure) of case.bodies[k], 0 elsewhere."""
     number = {b.name: k + 1 for k, b in enumerate(case.bodies)}
     body = np.zeros(n, np.int16)
     for (first, count), w in zip(wall_rows, case.walls):
         body[first:first + count] = number.get(w.body, 0)
+    if structure_rows is not None:
+        first, count = structure_rows
+        body[first:first + count] = number[case.coupling.body]
     return body
+
+
+def structure_first_gid(case: Case) -> int:
+    """The global id of the structure's first wall particle: the fluid's and the walls' come before it."""
+    dp = case.numerics.dp
+    fluid = sum(lattice_count(b.min, b.max, dp) for b in case.fluid.blocks)
+    fluid -= sum(d.covered_count(b.min, _shape(b.min, b.max, dp)) for b in case.fluid.blocks
+                 for d in _disks_covering(case, b))
+    return fluid + sum(count_wall_particles(case, w) for w in case.walls)
 
 
 def wall_motion(case: Case, t: float):

@@ -333,6 +333,10 @@ class Decomposition:
         """Every rank's x, in rank order, on every rank."""
         return [x] if self.size == 1 else self.comm.allgather(x)
 
+    def broadcast(self, x):
+        """Rank 0's x, on every rank."""
+        return x if self.size == 1 else self.comm.bcast(x, root=0)
+
     def maxima(self, *values: int) -> tuple[int, ...]:
         """The largest of each whole number over the ranks, on every rank, in one collective."""
         if self.size == 1:

@@ -79,7 +79,9 @@ def write_snapshot(path, fields: dict, attrs: dict, extra: dict | None = None) -
     _write_atomic(path, fill)
 
 
-def write_checkpoint(path, fields: dict, attrs: dict, case_toml: str) -> None:
+def write_checkpoint(path, fields: dict, attrs: dict, case_toml: str, structure: dict | None = None) -> None:
+    """The particles' fields, the run's counters and case, and the state of a structure in the fluid (a
+    Body's save_state: arrays and numbers), if any."""
     def fill(f):
         for k, v in attrs.items():
             f.attrs[k] = v
@@ -88,7 +90,23 @@ def write_checkpoint(path, fields: dict, attrs: dict, case_toml: str) -> None:
         g = f.create_group("state")
         for k, v in fields.items():
             g["id" if k == "gid" else k] = v
+        if structure is not None:
+            s = f.create_group("structure")
+            for k, v in structure.items():
+                s[k] = v
     _write_atomic(path, fill)
+
+
+def read_structure_state(path) -> dict | None:
+    """The structure's state a checkpoint holds (numbers as Python floats), or None."""
+    try:
+        with h5py.File(path, "r") as f:
+            if "structure" not in f:
+                return None
+            g = f["structure"]
+            return {k: (g[k][()] if g[k].shape else float(g[k][()])) for k in g}
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise CheckpointError(f"cannot read the structure's state in checkpoint {path}: {exc}") from None
 
 
 def read_checkpoint(path) -> tuple[dict, dict]:

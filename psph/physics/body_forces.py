@@ -32,7 +32,7 @@ from numba import njit, prange
 from psph.kernels import kernel_f
 from psph.kinds import Kind
 from psph.neighbours import MAX_ROWS, neighbour_rows
-from psph.physics.fluid import P_AD, P_ALPHA, P_ETA2, P_H, P_NU, VISC_ARTIFICIAL, VISC_LAMINAR
+from psph.physics.fluid import P_AD, P_ALPHA, P_ETA2, P_H, P_NU, VISC_ARTIFICIAL, VISC_LAMINAR, same_side
 
 
 @dataclass(frozen=True)
@@ -53,14 +53,15 @@ class BodyPairForces:
 
 
 @functools.lru_cache(maxsize=None)
-def body_force_kernel(dim: int, kern: int, visc: int):
-    """forces(rows, X, V, VV, rho, mass, p, c, kind, origin, cell, ncell, cell_start, prm, force, pressure,
+def body_force_kernel(dim: int, kern: int, visc: int, films: bool = False):
+    """forces(rows, X, V, VV, rho, mass, p, c, kind, side, origin, cell, ncell, cell_start, prm, force, pressure,
     viscous): for the merged particle b = rows[k], row k of the outputs ((m, dim)); the module docstring gives
-    the terms. X, V, VV as the pair kernel reads them, (dim, n) rows."""
+    the terms. X, V, VV as the pair kernel reads them, (dim, n) rows; with `films`, the pairs across a film are
+    left out as the pair kernel leaves them out (side: the film side labels)."""
     three = dim == 3
 
     @njit(parallel=True, cache=True, error_model="numpy")
-    def forces(rows, X, V, VV, rho, mass, p, c, kind, origin, cell, ncell, cell_start, prm, force, pressure,
+    def forces(rows, X, V, VV, rho, mass, p, c, kind, side, origin, cell, ncell, cell_start, prm, force, pressure,
                viscous):
         h = prm[P_H]
         inv_h = 1.0 / h
@@ -85,6 +86,8 @@ def body_force_kernel(dim: int, kern: int, visc: int):
                 for j in range(cells[q, 0], cells[q, 1]):
                     kj = kind[j]
                     if not (kj == Kind.FLUID or kj == Kind.INLET or kj == Kind.OUTLET):
+                        continue
+                    if films and not same_side(side[j], side[b]):
                         continue
                     # the pair as the fluid particle j sees it: x_jb, v_jb
                     dx = X[0, j] - X[0, b]
@@ -138,7 +141,7 @@ def body_force_kernel(dim: int, kern: int, visc: int):
 
 
 def body_pair_forces(kernel, body_own: np.ndarray, arr: dict, VV: np.ndarray, p: np.ndarray, c: np.ndarray,
-                     active: np.ndarray, dest: np.ndarray, grid, cell_start: np.ndarray,
+                     side: np.ndarray, active: np.ndarray, dest: np.ndarray, grid, cell_start: np.ndarray,
                      prm: np.ndarray) -> BodyPairForces:
     """The forces on the owned body particles at one evaluation. `body_own`: the owned particles' body numbers
     (0: none); arr, VV, p, c, active, dest, cell_start: the merged neighbourhood as the pair kernel got it."""
@@ -147,7 +150,7 @@ def body_pair_forces(kernel, body_own: np.ndarray, arr: dict, VV: np.ndarray, p:
     dim = arr["pos"].shape[0]
     force, pressure, viscous = (np.zeros((len(rows), dim)) for _ in range(3))
     if len(rows):
-        kernel(rows, arr["pos"], arr["vel"], VV, arr["rho"], arr["mass"], p, c, arr["kind"], grid.origin,
+        kernel(rows, arr["pos"], arr["vel"], VV, arr["rho"], arr["mass"], p, c, arr["kind"], side, grid.origin,
                grid.cell, grid.ncell, cell_start, prm, force, pressure, viscous)
     return BodyPairForces(gid=arr["gid"][rows], body=body_own[dest[rows]], pos=arr["pos"][:, rows].T.copy(),
                           force=force, pressure=pressure, viscous=viscous)

@@ -67,11 +67,11 @@ def buffer_kernel(dim: int, kern: int):
             rhs = small_array((dim + 1, dim + 1 if velocity else 1))  # column 0: mass (density), 1..dim: velocity
             no_fit = small_array((1, 1))
             if velocity:
-                fluid_moments(dim, dim, kern, False, False, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
-                              h, a_d, mat, rhs, no_fit, no_fit)
+                fluid_moments(dim, dim, kern, False, False, False, rho, 0.0, xg, X, V, rho, mass, kind, origin, cell,
+                              ncell, cell_start, h, a_d, mat, rhs, no_fit, no_fit)
             else:
-                fluid_moments(dim, 0, kern, False, False, xg, X, V, rho, mass, kind, origin, cell, ncell, cell_start,
-                              h, a_d, mat, rhs, no_fit, no_fit)
+                fluid_moments(dim, 0, kern, False, False, False, rho, 0.0, xg, X, V, rho, mass, kind, origin, cell,
+                              ncell, cell_start, h, a_d, mat, rhs, no_fit, no_fit)
             shepard = mat[0, 0]
             if shepard <= 0.0:
                 continue

@@ -71,6 +71,7 @@ class Switches:
     dbc_walls: bool = True  # wall densities from continuity (DBC); False under mDBC, which sets them itself
     float32: bool = False  # each pair's terms, and each lane's partial sums, in float32
     open_boundaries: bool = False  # inlet/outlet buffer particles: fluid neighbours, their own rates not computed
+    films: bool = False  # thin films (psph.coupling.films): pairs across a film are left out
 
     @property
     def float_type(self):
@@ -94,6 +95,13 @@ def pair_offset(X, j, x0, y0, z0, three):
 @njit(inline="always", cache=True)
 def is_buffer(k):
     return (k == Kind.INLET) | (k == Kind.OUTLET)
+
+
+@njit(inline="always", cache=True)
+def same_side(side_i, side_j):
+    """False for a pair on opposite faces of one thin film (psph.coupling.films): film side labels +-(f + 1) for
+    the faces of film f, 0 away from films, as floats (they vectorise with the lanes' other terms)."""
+    return (side_i == 0.0) | (side_j != -side_i)
 
 
 @njit(inline="always", cache=True)
@@ -203,7 +211,7 @@ def _pad_to_lanes(kernel, float_type, always: bool):
     reaches them) so that every lane reads inside the arrays: N_LANES of them if `always` (every block of
     lanes then starts at its row's candidate b0), else only a set of fewer than N_LANES up to that many.
     dest and XR are read for active particles only."""
-    def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, *rest):
+    def rates(X, V, VV, rho, mass, p, c, kind, side, active, dest, tau, XR, *rest):
         n = X.shape[1]
         extra = N_LANES if always and n else (N_LANES - n if 0 < n < N_LANES else 0)
         if extra or X.dtype != float_type:
@@ -212,10 +220,12 @@ def _pad_to_lanes(kernel, float_type, always: bool):
             same = VV is V  # without no-slip walls: one array, converted once
             X, V, rho, mass, p, c, kind = map(lanes, (X, V, rho, mass, p, c, kind))
             VV = V if same else lanes(VV)
+            if side.shape[0] == n:  # film side labels, with films
+                side = lanes(side)
             if tau.shape[-1] == n:  # (n_tau, n) with SPS
                 tau = lanes(tau)
             active = np.concatenate([active, np.zeros(extra, np.bool_)])
-        kernel(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, *rest)
+        kernel(X, V, VV, rho, mass, p, c, kind, side, active, dest, tau, XR, *rest)
     rates.kernel = kernel
     return rates
 
@@ -225,6 +235,7 @@ def rates_kernel(sw: Switches):
     dim, kern, visc, sps, diff, shift = sw.dim, sw.kernel, sw.viscosity, sw.sps, sw.diffusion, sw.shifting
     dbc = sw.dbc_walls
     buffers = sw.open_boundaries
+    films = sw.films
     three = dim == 3
     F = sw.float_type  # every constant of a pair term takes the kernel's float type
     # float32 sums each lane's candidates in that lane (vectorised) and then the lanes in order; float64
@@ -235,10 +246,11 @@ def rates_kernel(sw: Switches):
     # kernel was compiled anew on every run)
 
     @njit(parallel=True, cache=True, error_model="numpy")
-    def rates(X, V, VV, rho, mass, p, c, kind, active, dest, tau, XR, origin, cell, ncell, cell_start, prm,
+    def rates(X, V, VV, rho, mass, p, c, kind, side, active, dest, tau, XR, origin, cell, ncell, cell_start, prm,
               acc, drho, signal, tau_new, gradc, divr):
         """X, V, VV: positions, velocities, viscous velocities as (dim, n) arrays (structure of arrays);
         tau the SPS stress over rho^2 as (n_tau, n), so that lanes load neighbours' components contiguously.
+        side: the film side labels (films only; psph.coupling.films): a pair across a film is left out.
         XR: the float64 positions (X itself in a float64 kernel), from which particle i finds its rows of
         cells as the sort and the halo placed them: a rounded position could reach a cell the halo holds
         only part of, and shift the lanes a candidate takes.
@@ -317,6 +329,7 @@ def rates_kernel(sw: Switches):
                 wv0 = VV[2, i] if three else zero
                 p_i = p[i]
                 c_i = c[i]
+                side_i = F(side[i]) if films else zero
                 mu_max = 0.0
                 # SPS: tau_i (stored as tau / rho^2) and the velocity gradient for the next tau
                 t0 = tau[0, i] if sps else zero
@@ -345,6 +358,8 @@ def rates_kernel(sw: Switches):
                             dx, dy, dz, r2 = pair_offset(X, j, x0, y0, z0, three)
                             in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
                             keep = in_row & (r2 < s2) & (r2 != zero)
+                            if films:
+                                keep = keep & same_side(side_i, side[j])
                             f = (kernel_f32(kern, np.sqrt(r2) * inv_h, a_d, h) if per_lane
                                  else kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h))
                             fx = f * dx

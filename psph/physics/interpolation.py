@@ -25,7 +25,8 @@ from numba.extending import intrinsic
 
 from psph.kernels import kernel_f, kernel_w
 from psph.neighbours import MAX_ROWS, neighbour_rows
-from psph.physics.fluid import LANES, N_LANES, P_AD, P_H, U, fluid_like, lane_start, lane_window, stack_values
+from psph.physics.fluid import (LANES, N_LANES, P_AD, P_H, U, fluid_like, lane_start, lane_window, same_side,
+                                stack_values)
 
 DET_MIN = 1e-3  # relative determinant below which the corrected interpolation is not trusted
 # the columns a point_sampler writes per point, in this order, before the interpolated rows of its `fields`
@@ -127,15 +128,18 @@ def fit_array(shape):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def _lane_terms(lane, l, j, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, in_row):
+def _lane_terms(lane, l, j, dim, kern, buffers, films, side, side0, x0, X, rho, mass, kind, h, a_d, s2, in_row):
     """Lane l of the lane buffer for candidate j: d_j, whether it is kept (in_row, fluid, within the
-    support), W, V_j W, V_j f, m_j W, m_j f and V_j, with grad_0 W_0j = f d_j."""
+    support, with `films` on the side of the film labelled side0), W, V_j W, V_j f, m_j W, m_j f and V_j, with
+    grad_0 W_0j = f d_j."""
     r2 = 0.0
     for a in range(dim):
         da = X[a, j] - x0[a]
         lane[L_D + a, l] = da
         r2 += da * da
     keep = in_row & (r2 < s2) & fluid_like(kind[j], buffers)
+    if films:
+        keep = keep & same_side(side0, side[j])
     q = np.sqrt(r2) / h
     w = kernel_w(kern, q, a_d)
     f = -kernel_f(kern, q, a_d, h)  # grad_0 W(x_0 - x_j) = f * (x_j - x_0)
@@ -199,15 +203,16 @@ def _add_lane(lane, l, j, dim, n_fields, quadratic, fields, inv_h, acc, matq, rh
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, mass, kind, origin, cell, ncell,
-                  cell_start, h, a_d, mat, rhs, matq, rhsq):
+def fluid_moments(dim, n_fields, kern, quadratic, buffers, films, side, side0, x0, X, fields, rho, mass, kind, origin,
+                  cell, ncell, cell_start, h, a_d, mat, rhs, matq, rhsq):
     """Set A (mat, (dim + 1)^2) and the right-hand sides rhs from the fluid particles within 2h of x0: column 0
     the masses (for the density), column 1 + c the volume-weighted row fields[c] (of n_fields rows (k, n) of the
     merged arrays; X (dim, n)); with `buffers`, inlet and outlet buffer particles count as fluid. With
+    `films`, only the fluid on the side side0 of a film (psph.coupling.films; side: the merged particles' labels). With
     `quadratic`, also the weighted least-squares quadratic fit (weights V_j W_0j) of the first rhsq.shape[1] rows
     of `fields`: matq (quadratic_terms(dim) square, its upper triangle) and rhsq.
 
-    dim, n_fields, kern (the kernel), quadratic and buffers are meant to be constants of the calling kernel (a
+    dim, n_fields, kern (the kernel), quadratic, buffers and films are meant to be constants of the calling kernel (a
     closure's variables): inlined, this function's branches then fold and its loops unroll. (Returning a closure of them
     instead would keep numba from caching the kernels that call it.)"""
     n = X.shape[1]
@@ -230,7 +235,8 @@ def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, m
         lo, hi = U(rows[k, 0]), U(rows[k, 1])
         if n < N_LANES:  # fewer particles than lanes: one candidate at a time
             for j in range(lo, hi):
-                _lane_terms(lane, 0, j, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, True)
+                _lane_terms(lane, 0, j, dim, kern, buffers, films, side, side0, x0, X, rho, mass, kind, h, a_d, s2,
+                            True)
                 if lane[L_KEEP, 0] > 0.0:
                     _add_lane(lane, 0, j, dim, n_fields, quadratic, fields, inv_h, acc_at, matq, rhsq, basis)
             continue
@@ -239,7 +245,8 @@ def fluid_moments(dim, n_fields, kern, quadratic, buffers, x0, X, fields, rho, m
             first, last = lane_window(b0, hi, j0, np.float64)
             for l in range(LANES):  # vectorised: every lane computes, the mask says which to add
                 in_row = (lane[L_ID, l] >= first) & (lane[L_ID, l] < last)
-                _lane_terms(lane, l, j0 + l, dim, kern, buffers, x0, X, rho, mass, kind, h, a_d, s2, in_row)
+                _lane_terms(lane, l, j0 + l, dim, kern, buffers, films, side, side0, x0, X, rho, mass, kind, h, a_d,
+                            s2, in_row)
             # unrolled: a branch per lane was measured faster than adding a masked lane's zeros, or than a
             # list of the kept lanes (whose lane numbers the loads then wait for)
             for l in range(LANES):
@@ -286,8 +293,8 @@ def point_sampler(dim: int, n_fields: int, kern: int):
             mat = small_array((dim + 1, dim + 1))
             rhs = np.empty((dim + 1, n_fields + 1))  # (any number of fields: not a small array)
             no_fit = small_array((1, 1))
-            fluid_moments(dim, n_fields, kern, False, False, x0, X, fields, rho, mass, kind, origin, cell, ncell,
-                          cell_start, h, a_d, mat, rhs, no_fit, no_fit)
+            fluid_moments(dim, n_fields, kern, False, False, False, rho, 0.0, x0, X, fields, rho, mass, kind, origin,
+                          cell, ncell, cell_start, h, a_d, mat, rhs, no_fit, no_fit)
             shepard = mat[0, 0]
             out[i, COLOUR] = shepard
             if shepard <= 0.0:

@@ -115,18 +115,22 @@ def _no_deeper_suction(rho_b, rho_g, rho_p0):
 
 
 @functools.lru_cache(maxsize=None)
-def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buffers: bool = False):
+def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buffers: bool = False,
+                films: bool = False):
     """The wall-state kernel; `quadratic`: the quadratic no-slip rule (module docstring), else the mirror;
-    `buffers`: inlet and outlet buffer particles are fluid to the ghost nodes (a wall beside a zone)."""
+    `buffers`: inlet and outlet buffer particles are fluid to the ghost nodes (a wall beside a zone); `films`: a
+    thin film's wall particle, labelled with the side it serves (psph.coupling.films), sees that side's fluid
+    only."""
     quadratic = quadratic and no_slip
     n_q = quadratic_terms(dim) if quadratic else 1
     det_q_min = QUAD_DET_REL * _full_support_determinant(dim, n_q, kern, 24) if quadratic else 0.0
 
     @njit(parallel=True, cache=True, error_model="numpy")
-    def wall_state(X, V, VW, rho, mass, kind, active, offset, origin, cell, ncell, cell_start, prm,
+    def wall_state(X, V, VW, rho, mass, kind, side, active, offset, origin, cell, ncell, cell_start, prm,
                    rho_out, velv_out):
         """Positions X, velocities V, the walls' surface velocities VW (V itself where no surface slides) and
-        the output velv_out as (dim, n) rows, as the pair kernel reads them."""
+        the output velv_out as (dim, n) rows, as the pair kernel reads them; side: the film side labels (with
+        `films`)."""
         n = X.shape[1]
         h = prm[P_H]
         a_d = prm[P_AD]
@@ -142,8 +146,9 @@ def mdbc_kernel(dim: int, kern: int, no_slip: bool, quadratic: bool = False, buf
             rhs = small_array((dim + 1, dim + 1))
             matq = fit_array((n_q, n_q))  # the quadratic fit (unused by the mirror)
             rhsq = fit_array((n_q, dim))
-            fluid_moments(dim, dim, kern, quadratic, buffers, xg, X, V, rho, mass, kind, origin, cell, ncell,
-                          cell_start, h, a_d, mat, rhs, matq, rhsq)   # the fields: the velocities
+            side_b = side[b] if films else 0.0
+            fluid_moments(dim, dim, kern, quadratic, buffers, films, side, side_b, xg, X, V, rho, mass, kind, origin,
+                          cell, ncell, cell_start, h, a_d, mat, rhs, matq, rhsq)   # the fields: the velocities
             shepard = mat[0, 0]
             if shepard <= 0.0:
                 rho_out[b] = rho0

@@ -168,8 +168,8 @@ def _strip_model(case):
     elements = sum(len(p.dofs) for p in structure.parts)
     if s.model == "continuum":
         return FEModel(structure, "nine-node", elements, tip)
-    modal = ((lambda model, _: cantilever_metrics(s, model.structure, tip)) if s.geometry == "cantilever"
-             else None)
+    cantilever = s.geometry == "cantilever" and s.clamped == "left"
+    modal = (lambda model, _: cantilever_metrics(s, model.structure, tip)) if cantilever else None
     return FEModel(structure, "beam", elements, tip, metrics=modal)
 
 
@@ -179,23 +179,32 @@ def _continuum(s):
     X, conn = quad9_strip(left, right, y0, y1, nx, ny)
     elements = Quad9Continuum(X, conn, s.youngs_modulus, s.poisson_ratio, s.density)
     clamp = nodes_on_left(X, nx)
-    fixed = np.sort(np.concatenate([2 * clamp, 2 * clamp + 1]))
-    structure = Structure(X, elements, fixed, gravity=s.gravity)
     end = clamp + 2 * nx
+    held = np.concatenate([clamp, end]) if s.clamped == "both" else clamp
+    fixed = np.sort(np.concatenate([2 * held, 2 * held + 1]))
+    structure = Structure(X, elements, fixed, gravity=s.gravity)
     if s.tip_load:
         structure.dead_load += _edge_load(end, X, np.asarray(s.tip_load, dtype=float), structure.n_dof)
     return structure, int(end[len(end) // 2])
 
 
 def _beam(s):
-    """The strip's mid-line as a chain of beam elements, clamped (all three dofs) at its left end."""
+    """The strip's mid-line as a chain of beam elements from its clamped end along s.direction, clamped (all three
+    dofs) at that end, over s.clamped_length from it, and at the far end too if s.clamped is 'both'."""
     n = s.elements_along
-    x0, y0 = s.origin
-    X = np.stack([np.linspace(x0, x0 + s.length, n + 1), np.full(n + 1, y0 + 0.5 * s.thickness)], axis=1)
+    d = np.array(s.direction, float)
+    left = np.array([-d[1], d[0]])   # the strip lies to the left of its axis from origin: +y for +x
+    start = np.array(s.origin, float) + 0.5 * s.thickness * left
+    along = np.linspace(0.0, s.length, n + 1)
+    X = start + along[:, None] * d
     conn = np.stack([np.arange(n), np.arange(1, n + 1)], axis=1)
     area, inertia = s.width * s.thickness, s.width * s.thickness ** 3 / 12
     beam = CorotationalBeam2D(X, conn, s.youngs_modulus, area, inertia, s.density)
-    structure = Structure(X, beam, [0, 1, 2], gravity=s.gravity, dofs_per_node=3)
+    held = np.flatnonzero(along <= s.clamped_length * (1 + 1e-12))
+    if s.clamped == "both":
+        held = np.append(held, n)
+    fixed = (3 * held[:, None] + np.arange(3)).ravel().tolist()
+    structure = Structure(X, beam, fixed, gravity=s.gravity, dofs_per_node=3)
     structure.dead_load[3 * n: 3 * n + len(s.tip_load)] += s.tip_load
     structure.dead_load[3 * n + 2] += s.tip_moment
     return structure, n

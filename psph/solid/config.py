@@ -30,7 +30,14 @@ class Solid:
     geometry: str = spec(choices=("turek_hron_beam", "cantilever"),
                          doc="turek_hron_beam: the 0.35 x 0.02 m beam clamped on the cylinder of Turek & Hron "
                              "(2006); cantilever: a strip from origin, clamped at its left end")
-    origin: tuple = spec([0.0, 0.0], length=2, doc="cantilever: lower left corner, m")
+    clamped: str = spec("left", choices=("left", "both"), doc="cantilever: clamped at its left end, or at both ends "
+                                                              "(a plate across a gap)")
+    origin: tuple = spec([0.0, 0.0], length=2, doc="cantilever: lower left corner, m (along another direction: "
+                                                   "the corner to the right of the clamped end)")
+    direction: tuple = spec([1.0, 0.0], length=2, direction=True,
+                            doc="beam: the strip's axis from its clamped end (a unit vector; [0, -1]: hanging down)")
+    clamped_length: float = spec(0.0, minimum=0.0, doc="beam: the length from the clamped end held fixed, m (0: "
+                                                       "the end only; a gate held above its free part)")
     length: float = spec(1.0, positive=True, doc="cantilever: length along x, m")
     thickness: float = spec(0.1, positive=True, doc="cantilever: thickness along y (section height), m")
     width: float = spec(1.0, positive=True, doc="beam: section width out of the plane, m (1 = per metre depth)")
@@ -166,7 +173,9 @@ def is_structure_case(doc: dict) -> bool:
     return "fluid" not in doc and any(name in doc for name in STRUCTURES)
 
 
-def parse_solid_case(doc: dict) -> SolidCase:
+def parse_solid_case(doc: dict, in_fluid: bool = False) -> SolidCase:
+    """A structure-only case from its TOML document; `in_fluid`: the structure of a fluid case (psph.coupling),
+    which the fluid loads, so it need carry no load of its own."""
     for key in doc:
         if key not in SOLID_SECTIONS:
             raise CaseError(key, "is not a section of a structure-only case",
@@ -180,11 +189,11 @@ def parse_solid_case(doc: dict) -> SolidCase:
     parts = {name: build_table(cls, doc.get(name, {}), name) for name, cls in SOLID_SECTIONS.items()
              if name in doc or name in OPTIONAL_SECTIONS}
     case = SolidCase(**parts)
-    _validate(case)
+    _validate(case, in_fluid)
     return case
 
 
-def _validate(case: SolidCase) -> None:
+def _validate(case: SolidCase, in_fluid: bool = False) -> None:
     kind = case.structure
     if case.dim != STRUCTURES[kind]:
         raise CaseError("case.dim", f"a [{kind}] structure is {STRUCTURES[kind]}D",
@@ -193,6 +202,8 @@ def _validate(case: SolidCase) -> None:
         if getattr(case, name) is not None and kind != "wing":
             raise CaseError(f"[{name}]", "belongs to a [wing]", f"drop [{name}] or describe a [wing]")
     {"solid": _validate_strip, "membrane": _validate_membrane, "wing": _validate_wing}[kind](case)
+    if kind == "solid" and not in_fluid:
+        _validate_strip_load(case.solid)
     _validate_numerics(case)
     _validate_reference(case)
 
@@ -256,12 +267,28 @@ def _validate_strip(case: SolidCase) -> None:
                         "set solid.geometry = 'cantilever' or solid.model = 'continuum'")
     if s.tip_moment and s.model != "beam":
         raise CaseError("solid.tip_moment", "a tip moment needs rotational dofs", "set solid.model = 'beam'")
-    if not (any(s.gravity) or any(s.tip_load) or s.tip_moment):
-        raise CaseError("solid.gravity", "the structure carries no load", "set solid.gravity or solid.tip_load")
+    if s.model != "beam" and (changed_keys(s, ("direction",)) or s.clamped_length):
+        raise CaseError("solid.direction", "a direction and a clamped length are for the beam model",
+                        "set solid.model = 'beam', or remove them")
+    if abs(math.hypot(*s.direction) - 1.0) > 1e-9:
+        raise CaseError("solid.direction", f"must be a unit vector, got {list(s.direction)}")
+    if s.clamped_length >= s.length:
+        raise CaseError("solid.clamped_length", f"{s.clamped_length} m holds the whole strip ({s.length} m)",
+                        "make it shorter than solid.length")
+    if s.clamped == "both" and s.geometry != "cantilever":
+        raise CaseError("solid.clamped", "the Turek-Hron beam is clamped on its cylinder only", "remove solid.clamped")
+    if s.clamped == "both" and (any(s.tip_load) or s.tip_moment):
+        raise CaseError("solid.tip_load", "a strip clamped at both ends has no free end to load",
+                        "load it by gravity, or set solid.clamped = 'left'")
     if s.geometry == "cantilever" and s.length < 2 * s.thickness:
         raise CaseError("solid.length", f"{s.length} m is shorter than twice the thickness", "a cantilever is long")
     if not math.isfinite(s.poisson_ratio):
         raise CaseError("solid.poisson_ratio", "must be a finite number")
+
+
+def _validate_strip_load(s: Solid) -> None:
+    if not (any(s.gravity) or any(s.tip_load) or s.tip_moment):
+        raise CaseError("solid.gravity", "the structure carries no load", "set solid.gravity or solid.tip_load")
 
 
 def _validate_membrane(case: SolidCase) -> None:

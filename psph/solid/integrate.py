@@ -32,6 +32,10 @@ class NewtonSettings:
     refresh_after: int = 4          # ... and refresh it when a step needs more iterations than this
 
 
+# how far dt may move from the dt a kept factorisation was formed at (relative) before it is formed anew
+KEPT_DT_CHANGE = 0.05
+
+
 class Newmark:
     """State u, v, a (n_dof,) of a structure advanced by HHT-alpha steps of size dt."""
 
@@ -118,9 +122,9 @@ class Newmark:
                                  "likely cause: a time step too large for the deformation, or an unstable load; "
                                  "try a smaller solid_numerics.dt")
 
-    def _jacobian(self, k):
-        """dR/du on the free dofs: (1 + alpha) (K + gamma / (beta dt) C) + M / (beta dt^2)."""
-        be, dt, al = self.beta, self.dt, self.alpha
+    def _jacobian(self, k, dt):
+        """dR/du on the free dofs at step dt: (1 + alpha) (K + gamma / (beta dt) C) + M / (beta dt^2)."""
+        be, al = self.beta, self.alpha
         m = self.s.mass[self.s.free]
         jac = (1 + al) * k + sp.diags(m / (be * dt * dt))
         if self._a0 or self._a1:
@@ -145,10 +149,12 @@ class Newmark:
     def kinetic_energy(self) -> float:
         return 0.5 * float(self.s.mass @ (self.v * self.v))
 
-    def _factorise(self, u, k):
-        """Factorise the Jacobian of tangent k, formed at displacement u (kept, to rebuild it on a restore)."""
-        self._lu = spla.splu(self._jacobian(k).tocsc())
-        self._tangent_at = (u, self.dt)
+    def _factorise(self, u, k, dt=None):
+        """Factorise the Jacobian of tangent k, formed at displacement u and step dt (default: the current one;
+        both kept, to rebuild it on a restore)."""
+        dt = self.dt if dt is None else dt
+        self._lu = spla.splu(self._jacobian(k, dt).tocsc())
+        self._tangent_at = (u, dt)
         self.factorisations += 1
 
     # -- state, for a changing step and for checkpoints ----------------------------------------------------
@@ -156,12 +162,15 @@ class Newmark:
     _NUMBERS = ("t", "strain_energy", "dissipated", "boundary_work", "iterations")
 
     def set_dt(self, dt: float) -> bool:
-        """Take steps of dt from now on; the Jacobian depends on dt, so a kept factorisation is dropped when dt
-        changes (the state u, v, a, t carries over unchanged). Returns whether dt changed."""
+        """Take steps of dt from now on (the state u, v, a, t carries over unchanged); returns whether dt changed.
+        The Jacobian depends on dt: a kept factorisation (reuse_tangent) stays while dt is within
+        KEPT_DT_CHANGE of the dt it was formed at (modified Newton converges with it, a little more slowly, as
+        with a tangent formed at another displacement), and is dropped beyond."""
         if dt == self.dt:
             return False
         self.dt = dt
-        self._lu = self._tangent_at = None
+        if self._tangent_at is None or abs(dt / self._tangent_at[1] - 1.0) > KEPT_DT_CHANGE:
+            self._lu = self._tangent_at = None
         return True
 
     def load_changed(self, jump: np.ndarray) -> None:
@@ -193,9 +202,11 @@ class Newmark:
         for k in self._NUMBERS:
             setattr(self, k, int(state[k]) if k == "iterations" else float(state[k]))
         self._lu = self._tangent_at = None
-        if self.newton.reuse_tangent and "tangent_u" in state and float(state["tangent_dt"]) == self.dt:
+        kept_dt = float(state.get("tangent_dt", 0.0))
+        if (self.newton.reuse_tangent and "tangent_u" in state and kept_dt > 0
+                and abs(self.dt / kept_dt - 1.0) <= KEPT_DT_CHANGE):
             u = np.array(state["tangent_u"], dtype=float)
-            self._factorise(u, self.s.internal(u, want_tangent=True)[1])
+            self._factorise(u, self.s.internal(u, want_tangent=True)[1], kept_dt)
 
 
 def solve_static(structure, load_steps: int = 10, newton: NewtonSettings = NewtonSettings(), load_scale: float = 1.0):

@@ -110,6 +110,9 @@ class Observer:
     def _row(self, t, fields, reduce) -> dict[str, float]:
         return {}
 
+    def attach(self, structure) -> None:
+        """The structure in the fluid (psph.coupling.structure.CoupledStructure), on every rank; unused here."""
+
     def loads(self, t: float, row: dict) -> None:
         """The bodies' loads of a time-series row (psph.io.body_columns names them), on every rank; unused here."""
 
@@ -137,6 +140,30 @@ class Observer:
         """psph against the reference for the comparison picture (psph.validation.comparison), from what
         `metrics` gets; an empty list draws no picture."""
         return []
+
+
+class BodyLoadObserver(Observer):
+    """An observer of the loads on the case's first body: it keeps their history (fx, fy) for `metrics`."""
+
+    def __init__(self, case):
+        super().__init__(case)
+        self.body = case.bodies[0].name
+        self._t, self._fx, self._fy = array("d"), array("d"), array("d")
+
+    def loads(self, t, row):
+        self._t.append(float(t))
+        self._fx.append(float(row[f"{self.body}_fx"]))
+        self._fy.append(float(row[f"{self.body}_fy"]))
+
+    def resume(self, rows):
+        super().resume(rows)
+        for r in rows:
+            if r.get(f"{self.body}_fx", "") != "":
+                self.loads(float(r["time"]), r)
+
+    def history(self):
+        """(t, fx, fy) arrays of the body's loads."""
+        return np.array(self._t), np.array(self._fx), np.array(self._fy)
 
 
 class HydrostaticObserver(Observer):
@@ -510,8 +537,8 @@ OBSERVERS = {"none": Observer, "hydrostatic": HydrostaticObserver, "poiseuille":
              "cavity": CavityObserver}
 
 
-def _open_boundary_observer(kind):
-    # their modules build on this one
+def _observer_in_module(kind):
+    # observers in modules of their own, which build on this one
     if kind == "channel":
         from psph.validation.channel import ChannelObserver
 
@@ -520,6 +547,22 @@ def _open_boundary_observer(kind):
         from psph.validation.turek_hron_cfd import TurekHronCfdObserver
 
         return TurekHronCfdObserver
+    if kind == "thin_plate":
+        from psph.validation.thin_plate import ThinPlateObserver
+
+        return ThinPlateObserver
+    if kind == "elastic_plate":
+        from psph.validation.elastic_plate import ElasticPlateObserver
+
+        return ElasticPlateObserver
+    if kind == "elastic_gate":
+        from psph.validation.elastic_gate import ElasticGateObserver
+
+        return ElasticGateObserver
+    if kind == "turek_hron_fsi":
+        from psph.validation.turek_hron_fsi import TurekHronFsiObserver
+
+        return TurekHronFsiObserver
     from psph.validation.wind_tunnel import WindTunnelObserver
 
     return WindTunnelObserver
@@ -528,8 +571,9 @@ def _open_boundary_observer(kind):
 def make_observer(case) -> Observer:
     """The observer for `case.case.validation`."""
     kind = case.case.validation
-    if kind in ("channel", "wind_tunnel", "turek_hron_cfd"):
-        return _open_boundary_observer(kind)(case)
+    if kind in ("channel", "wind_tunnel", "turek_hron_cfd", "thin_plate", "elastic_plate", "elastic_gate",
+                "turek_hron_fsi"):
+        return _observer_in_module(kind)(case)
     if kind not in OBSERVERS:
         raise ValueError(f"no observer for validation {kind!r}; known: {', '.join(OBSERVERS)}")
     return OBSERVERS[kind](case)

@@ -10,12 +10,10 @@ and laminar incompressible flow", LNCSE 53 (2006), pp. 371-385.
 
 from __future__ import annotations
 
-from array import array
-
 import numpy as np
 
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN, Observer
+from psph.validation.observers import NAN, BodyLoadObserver
 from psph.validation.periodic import periodic_fit
 
 # U (m/s) -> (drag mean, drag amplitude, lift mean, lift amplitude, frequency Hz or None)
@@ -31,7 +29,7 @@ def reference_for(speed: float):
     return next((REFERENCES[u] for u in REFERENCES if abs(speed - u) <= 0.01 * u), None)
 
 
-class TurekHronCfdObserver(Observer):
+class TurekHronCfdObserver(BodyLoadObserver):
     """The loads on the case's one body (cylinder + flag) against the benchmark of the inlet's mean speed. Steady
     cases: drag and lift averaged over the last quarter of the run, their errors relative to the reference.
     CFD3: the lift's periodic part over the run's second half (psph.validation.periodic: a harmonic fit, which
@@ -41,24 +39,8 @@ class TurekHronCfdObserver(Observer):
 
     def __init__(self, case):
         super().__init__(case)
-        self.body = case.bodies[0].name
         self.speed = case.inlets[0].speed
         self.ref = reference_for(self.speed)
-        self._t, self._fx, self._fy = array("d"), array("d"), array("d")
-
-    def loads(self, t, row):
-        self._t.append(float(t))
-        self._fx.append(float(row[f"{self.body}_fx"]))
-        self._fy.append(float(row[f"{self.body}_fy"]))
-
-    def resume(self, rows):
-        super().resume(rows)
-        for r in rows:
-            if r.get(f"{self.body}_fx", "") != "":
-                self.loads(float(r["time"]), r)
-
-    def history(self):
-        return np.array(self._t), np.array(self._fx), np.array(self._fy)
 
     def metrics(self, t, fields):
         t, fx, fy = self.history()

@@ -1,0 +1,41 @@
+"""The [coupling] table of a fluid case with a structure ([solid] and [solid_numerics], as in a structure-only
+case): which body reports the fluid's loads on the structure, and which faces of it the fluid wets."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from psph.errors import CaseError
+from psph.schema import spec
+
+# the structure sections a fluid case may hold, and the sections of a structure-only case they become
+STRUCTURE_SECTIONS = ("solid", "solid_numerics")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Coupling:
+    body: str = spec(doc="the [[bodies]] name under which the fluid's loads on the structure are reported")
+    faces: str = spec("both", choices=("both", "top", "bottom"),
+                      doc="which faces of the strip the fluid wets: both, or only its top (+y) or bottom (-y)")
+    layers: int = spec(3, minimum=1, doc="wall layers on each wetted face (at least a kernel support's)")
+
+
+def parse_structure(doc: dict, case_info: dict, t_end: float):
+    """The structure of a fluid case as the SolidCase a structure-only case of its [solid] and [solid_numerics]
+    would be. Its time step is the fluid's (set at every step); until then solid_numerics.dt defaults to t_end.
+    solid_numerics.reuse_tangent defaults to true: modified Newton keeps its factorisation over the small changes of
+    the fluid's step."""
+    from psph.solid.config import parse_solid_case
+
+    if "fluid" in doc and "solid" not in doc:
+        extra = [k for k in STRUCTURE_SECTIONS + ("coupling",) if k in doc]
+        if extra:
+            raise CaseError(f"[{extra[0]}]", "belongs to a structure in the fluid, and the case has no [solid]",
+                            "add a [solid] table, or remove it")
+        return None
+    numerics = dict(doc.get("solid_numerics", {}))
+    numerics.setdefault("dt", t_end)
+    numerics.setdefault("reuse_tangent", True)   # the fluid's step changes a little every step (psph.solid.integrate)
+    sub = {"case": {"name": case_info.get("name", "structure"), "dim": case_info.get("dim", 2)},
+           "solid": doc["solid"], "solid_numerics": numerics, "run": {"t_end": t_end}}
+    return parse_solid_case(sub, in_fluid=True)

@@ -1,0 +1,163 @@
+"""A structure in the fluid: its wall particles, the exchange with the rank that owns it, and its step.
+
+The structure (a psph.solid Body: today a strip's beam model) is a film with a thickness (psph.coupling.films): its
+mid-line is the beam's chain of nodes, each wetted face carries layers of mDBC wall particles placed by their
+segment, fraction along it and depth, so that they follow the deformed mid-line; their velocity is the mid-line's
+there. The fluid's force on each of them is summed on the rank that owns the particle, and the structure's owner
+rank (rank 0) gathers them in global-id order, spreads each to its segment's two nodes by the segment's linear
+shape functions (the total force is kept; the moment of a force about the mid-line, from a particle's depth, is
+not carried: the beam takes no nodal moments yet), advances the structure by the fluid's step and broadcasts
+the new node positions and velocities, or the structure's failure, which every rank then raises.
+
+In the symplectic step the structure advances once, from t to t + dt, under the fluid's force at t + dt/2 (the
+force whose pair terms move the fluid over the step): the impulse it receives, F dt, is the one the fluid gives
+up. Its wall particles move with their velocity at t over the first half step, and are placed from the
+structure's state at t + dt at the end of it.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from psph.coupling.films import Layout, lay_out
+from psph.errors import SimulationDiverged
+
+OWNER = 0   # the rank that advances the structure
+
+
+def strip_chain(body) -> np.ndarray:
+    """The structure's mid-line as node indices in order (its line facets form one chain)."""
+    facets = body.surface().facets
+    return np.concatenate([facets[:, 0], facets[-1:, 1]])
+
+
+def structure_body(case):
+    from psph.solid.body import build_body
+
+    return build_body(case.structure)
+
+
+def faces_of(case) -> tuple:
+    """The faces the fluid wets, as signs of the mid-line's right-hand normal: a strip along +x has its normal
+    along -y, so its top is the -1 face."""
+    return {"both": (-1.0, 1.0), "top": (-1.0,), "bottom": (1.0,)}[case.coupling.faces]
+
+
+def structure_layout(case, points) -> Layout:
+    c = case.coupling
+    layers = max(c.layers, _support_layers(case))
+    return lay_out(points, case.numerics.dp, layers, faces_of(case), 0.5 * case.structure.solid.thickness)
+
+
+def _support_layers(case) -> int:
+    from psph.config import wall_layers_for
+
+    return wall_layers_for(case.h, case.numerics.dp, 1)
+
+
+def reference_polyline(case) -> np.ndarray:
+    """The mid-line's nodes at rest."""
+    body = structure_body(case)
+    return body.node_positions()[strip_chain(body)]
+
+
+def structure_particles(case, film_index: int):
+    """(positions, mDBC offsets, side labels) of the structure's wall particles at rest, labelled as film
+    `film_index`."""
+    points = reference_polyline(case)
+    layout = structure_layout(case, points)
+    pos, off = layout.place(points)
+    return pos, off, layout.face * (film_index + 1)
+
+
+class CoupledStructure:
+    """The structure at run time, on every rank: the owner advances it, the others hold its broadcast state."""
+
+    def __init__(self, case, decomposition, first_gid: int):
+        self.dec = decomposition
+        self.body = structure_body(case)
+        self.chain = strip_chain(self.body)
+        self.layout = structure_layout(case, self.body.node_positions()[self.chain])
+        self.first_gid = first_gid
+        self.count = len(self.layout)
+        self.dim = case.dim
+        self.points = self.body.node_positions()[self.chain]
+        self.velocities = self.body.node_velocities()[self.chain]
+        self.nodal_forces = np.zeros((self.body.nodes, self.dim))
+        # wall seconds of the coupling's parts (this rank): the gather and broadcast (with, off the owner, the wait
+        # for its step), the owner's structure step, and the placing of the particles after it
+        self.seconds = {"exchange": 0.0, "structure_step": 0.0, "placement": 0.0}
+
+    def _mine(self, gid: np.ndarray) -> np.ndarray:
+        return (gid >= self.first_gid) & (gid < self.first_gid + self.count)
+
+    def spread(self, force: np.ndarray) -> np.ndarray:
+        """The particles' forces (count, dim), in global-id order, as nodal forces: each to its segment's nodes."""
+        lay = self.layout
+        out = np.zeros((self.body.nodes, self.dim))
+        start, end = self.chain[lay.seg], self.chain[lay.seg + 1]
+        np.add.at(out, start, (1.0 - lay.frac)[:, None] * force)
+        np.add.at(out, end, lay.frac[:, None] * force)
+        return out
+
+    def exchange(self, forces, t: float, dt: float) -> None:
+        """Collective: gather the fluid's forces on the structure's particles (a BodyPairForces of this rank's
+        owned body particles), advance the structure by dt on the owner rank and broadcast its state."""
+        rows = self._mine(forces.gid) if forces is not None else np.zeros(0, bool)
+        local = {"gid": forces.gid[rows] if forces is not None else np.zeros(0, np.int64),
+                 "force": forces.force[rows] if forces is not None else np.zeros((0, self.dim))}
+        t0 = time.perf_counter()
+        got = self.dec.gather(local)
+        state = None
+        step = 0.0
+        if self.dec.rank == OWNER:
+            t1 = time.perf_counter()
+            force = np.zeros((self.count, self.dim))
+            order = np.argsort(got["gid"], kind="stable")
+            force[got["gid"][order] - self.first_gid] = got["force"][order]
+            self.nodal_forces = self.spread(force)
+            state = self._advance(self.nodal_forces, t, dt)
+            step = time.perf_counter() - t1
+        failure, points, velocities = self.dec.broadcast(state)
+        self.seconds["structure_step"] += step
+        self.seconds["exchange"] += time.perf_counter() - t0 - step
+        if failure:
+            raise SimulationDiverged(failure)
+        self.points, self.velocities = points, velocities
+
+    def _advance(self, nodal_forces, t, dt):
+        """(failure message or '', chain positions, chain velocities) after a step of the owner's body."""
+        try:
+            self.body.set_nodal_forces(nodal_forces)
+            self.body.advance(dt)
+        except Exception as exc:   # a structure that fails must stop every rank, not leave them waiting
+            return (f"the structure failed in its step from t = {t:.6g} s (dt = {dt:.3g} s): {exc} (likely "
+                    f"cause: a load too large for its Newton iterations; try a smaller numerics.cfl)", None, None)
+        return "", self.body.node_positions()[self.chain], self.body.node_velocities()[self.chain]
+
+    def place(self, ps) -> None:
+        """Put this rank's structure particles on the current mid-line: positions, velocities, mDBC offsets."""
+        t0 = time.perf_counter()
+        rows = np.flatnonzero(self._mine(ps["gid"]))
+        if not len(rows):
+            return
+        k = ps["gid"][rows] - self.first_gid
+        lay = self.layout
+        pos, off = lay.place(self.points)
+        ps["pos"][rows] = pos[k]
+        ps["offset"][rows] = off[k]
+        a, b = self.velocities[lay.seg[k]], self.velocities[lay.seg[k] + 1]
+        ps["vel"][rows] = a + lay.frac[k][:, None] * (b - a)
+        self.seconds["placement"] += time.perf_counter() - t0
+
+    # ---- checkpoints ----
+    def save_state(self) -> dict:
+        """The structure's state (its Body's), for a checkpoint."""
+        return self.body.save_state()
+
+    def restore_state(self, state: dict) -> None:
+        self.body.restore_state(state)
+        self.points = self.body.node_positions()[self.chain]
+        self.velocities = self.body.node_velocities()[self.chain]

@@ -1,0 +1,371 @@
+"""Thin films (psph.coupling.films): the layout of their two faces' wall particles, the fluid's side labels, the
+masking of the pairs across a film, the momentum the fluid and a film body exchange, a short run of the case
+thin-plate-hydrostatic, and the checks of a film wall's keys.
+
+Masking equals removal: a fluid particle on one face of a film must not feel anything of the other face (its
+fluid, and the wall layers that serve it), so evaluating the scene with the other face's fluid and walls
+removed gives the same rates. The kernels sum float64 candidates one by one, a masked lane adding an exact 0.0,
+and the neighbour order is canonical (cell, gid), so the remaining candidates are summed in the same order:
+measured bit for bit (difference 0.0) in acc, drho and the face's wall densities; asserted bit for bit.
+
+Conservation: every fluid-film pair a fluid particle keeps enters the body force with the opposite sign, and
+the body kernel leaves out the pairs the pair kernel leaves out. Measured: 0 to 3e-16 of the sum of the terms'
+magnitudes (laminar + no-slip and artificial viscosity, a straight and a bent film, with fluid past the film's
+open end labelled 0 and seeing both faces); asserted 1e-12 as in test_body_forces.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from psph.assemble import FluidRHS
+from psph.cases import builtin_cases
+from psph.cases.build import build_particles, count_particles, count_wall_particles
+from psph.config import load_toml, parse_case
+from psph.coupling.films import Films, film_layers, film_normals, film_particle_count, film_particles, film_points
+from psph.decomposition.slabs import Decomposition
+from psph.errors import CaseError
+from psph.kinds import KIND_DTYPE, Kind
+from psph.particles import ParticleSet
+
+THIN_PLATE = builtin_cases()["thin-plate-hydrostatic"].read_text()
+FILM_LINE = "points = [[0.4, 0.0], [0.4, 0.6]]   # upwards: its +side (the normal's) is the right"
+BENT = [[0.4, 0.0], [0.4, 0.3], [0.55, 0.45], [0.7, 0.47]]   # segments 0.3, 0.212, 0.151 m: none a whole dp count
+
+
+def decomposition(case):
+    return Decomposition(None, case.domain.min, case.domain.max, case.periodic, 2 * case.h)
+
+
+def thin_plate(points=None, dp=None, extra_walls=""):
+    """The built-in case thin-plate-hydrostatic, its film along `points` (default its own), other walls added."""
+    text = THIN_PLATE
+    assert FILM_LINE in text
+    if points is not None:
+        text = text.replace(FILM_LINE, f"points = {points}")
+    if dp is not None:
+        text = text.replace("dp = 0.01", f"dp = {dp}")
+    return parse_case(load_toml(text + extra_walls))
+
+
+# ---- the layout of the wall particles --------------------------------------------------------------------------
+def polyline_foot(points, x):
+    """For each row of x: (segment, distance to it, arc length of the foot) of the nearest segment of the polyline."""
+    a, b = points[:-1], points[1:]
+    t = b - a
+    length = np.linalg.norm(t, axis=1)
+    u = np.clip(np.einsum("ksd,sd->ks", x[:, None, :] - a[None], t) / length ** 2, 0.0, 1.0)
+    foot = a[None] + u[..., None] * t[None]
+    dist = np.linalg.norm(x[:, None, :] - foot, axis=2)
+    seg = np.argmin(dist, axis=1)
+    ends = np.concatenate([[0.0], np.cumsum(length)])
+    rows = np.arange(len(x))
+    return seg, dist[rows, seg], ends[seg] + u[rows, seg] * length[seg]
+
+
+@pytest.mark.parametrize("points", [None, BENT], ids=["straight", "bent"])
+@pytest.mark.parametrize("dp", [0.01, 0.02])
+def test_film_particles_are_two_faces_of_layers_mirrored_across_the_film(points, dp):
+    """Each face s = +-1 has `layers` layers at (m + 1/2) dp on the far side of the mid-surface, at spacings of
+    total length / round(total length / dp) along the polyline, centred in them (psph.coupling.films.lay_out);
+    each particle's ghost node (pos + offset) is its mirror image across its own segment, on the face its label
+    names. Positions to 1e-12 m (round-off of a few products of O(1) numbers, measured below 1e-15)."""
+    case = thin_plate(None if points is None else str(points), dp)
+    wall = next(w for w in case.walls if w.type == "film")
+    pts = film_points(wall)
+    normals = film_normals(pts)
+    layers = film_layers(case, wall)
+    assert layers == int(np.ceil(2 * case.h / dp - 1e-9)) == 4   # a kernel support deep (h = 1.2 sqrt(2) dp)
+    total = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+    along = int(round(total / dp))
+    pos, off, side = film_particles(case, wall, 0)
+
+    # the bookkeeping: the count without building, and the built case
+    assert len(pos) == len(off) == len(side) == along * 2 * layers
+    assert film_particle_count(case, wall) == count_wall_particles(case, wall) == len(pos)
+    ps = build_particles(case)
+    assert count_particles(case) == len(ps)
+    film_rows = (ps["kind"] == Kind.WALL) & (ps["side"] != 0.0)
+    assert film_rows.sum() == len(pos)
+    np.testing.assert_array_equal(ps["pos"][film_rows], pos)   # the box wall's particles carry no label
+    np.testing.assert_array_equal(ps["offset"][film_rows], off)
+    np.testing.assert_array_equal(ps["side"][film_rows], side)
+
+    # two faces, labelled +-(index + 1), each of `layers` layers of `along` particles
+    assert set(np.unique(side)) == {-1.0, 1.0}
+    half = 0.5 * np.linalg.norm(off, axis=1)
+    depths = (np.arange(layers) + 0.5) * dp
+    layer = np.argmin(np.abs(half[:, None] - depths[None]), axis=1)
+    np.testing.assert_allclose(half, depths[layer], rtol=0, atol=1e-12)
+    for s in (-1.0, 1.0):
+        for m in range(layers):
+            assert np.count_nonzero((side == s) & (layer == m)) == along
+
+    # the mirror: the midpoint of particle and ghost node on the film, the offset along its segment's normal
+    ghost = pos + off
+    seg, dist, arc = polyline_foot(pts, pos + 0.5 * off)
+    np.testing.assert_allclose(dist, 0.0, rtol=0, atol=1e-12)
+    n = normals[seg]
+    np.testing.assert_allclose(off[:, 0] * n[:, 1] - off[:, 1] * n[:, 0], 0.0, rtol=0, atol=1e-12)
+    d_ghost = np.einsum("kd,kd->k", ghost - pts[seg], n)
+    d_self = np.einsum("kd,kd->k", pos - pts[seg], n)
+    assert (np.sign(d_ghost) == side).all()    # the ghost node in the water of the face the label names
+    assert (np.sign(d_self) == -side).all()    # the particle itself on the other face's side
+    np.testing.assert_allclose(d_ghost, -d_self, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.abs(d_self), depths[layer], rtol=0, atol=1e-12)
+    # along the film: the same stations in every layer, centred in spacings of total / along
+    stations = (np.arange(along) + 0.5) * total / along
+    for s in (-1.0, 1.0):
+        for m in range(layers):
+            mine = (side == s) & (layer == m)
+            np.testing.assert_allclose(np.sort(arc[mine]), stations, rtol=0, atol=1e-12)
+    # no two particles in one place
+    assert len(np.unique(np.round(pos / (1e-6 * dp)), axis=0)) == len(pos)
+
+
+def test_a_second_film_labels_its_walls_two():
+    case = thin_plate(extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.7, 0.6], [0.7, 0.1]]\n')
+    films = [w for w in case.walls if w.type == "film"]
+    assert len(films) == 2
+    _, _, side = film_particles(case, films[1], 1)
+    assert set(np.unique(side)) == {-2.0, 2.0}
+    ps = build_particles(case)
+    assert set(np.unique(ps["side"][ps["kind"] == Kind.WALL])) == {-2.0, -1.0, 0.0, 1.0, 2.0}
+
+
+# ---- the fluid's side labels -----------------------------------------------------------------------------------
+def test_labels_follow_the_nearest_film_point():
+    """Film 1 at x = 0.4 upwards from y = 0 to 0.6 (normal +x); film 2 at x = 0.7 downwards from 0.6 to 0.1
+    (normal -x). Past an open end, or farther than `reach`, the label is 0; rows not in the mask are left alone."""
+    case = thin_plate(extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.7, 0.6], [0.7, 0.1]]\n')
+    films = Films(case)
+    dp, reach = case.numerics.dp, films.reach
+    # the far face's walls lie up to `layers` spacings past the film: a particle that can reach them is labelled
+    assert reach >= film_layers(case, case.walls[1]) * dp + 2 * case.h
+    assert reach < 0.3 / 2   # the films are 0.3 m apart: the test points below are near one film only
+    probes = {
+        (0.41, 0.3): 1.0, (0.39, 0.3): -1.0,                    # either face of film 1
+        (0.4 + 0.99 * reach, 0.3): 1.0, (0.4 - 0.99 * reach, 0.3): -1.0,
+        (0.4 + 1.01 * reach, 0.3): 0.0, (0.4 - 1.01 * reach, 0.3): 0.0,   # out of reach
+        (0.42, 0.599): 1.0, (0.42, 0.601): 0.0, (0.38, 0.65): 0.0,   # below and beyond the open top end
+        (0.4, 0.65): 0.0,                                          # straight above it
+        (0.42, -0.001): 0.0,                                       # below the open bottom end
+        (0.4, 0.3): 1.0,                                           # on the film: the normal's side
+        (0.69, 0.3): 2.0, (0.71, 0.3): -2.0,                       # film 2: its normal is -x
+        (0.72, 0.101): -2.0, (0.72, 0.099): 0.0,                   # its open end at the bottom
+    }
+    pos = np.array(list(probes))
+    expected = np.array(list(probes.values()))
+    side = np.full(len(pos) + 1, 7.0)
+    fluid = np.ones(len(pos) + 1, np.bool_)
+    fluid[-1] = False
+    films.labels(np.vstack([pos, [[0.41, 0.3]]]), fluid, side)
+    np.testing.assert_array_equal(side[:-1], expected)
+    assert side[-1] == 7.0
+
+
+def test_update_counts_particles_through_a_film():
+    case = thin_plate()
+    films = Films(case)
+    ps = ParticleSet({"pos": np.array([[0.39, 0.3], [0.41, 0.3], [0.39, 0.65], [0.42, 0.3]]),
+                      "kind": np.array([Kind.FLUID, Kind.FLUID, Kind.FLUID, Kind.WALL], dtype=KIND_DTYPE),
+                      "side": np.array([-1.0, 1.0, 0.0, 1.0])})
+    films.update(ps)
+    assert films.side_flips == 0
+    # particle 0 goes through the film, 1 stays on its face, 2 comes round the open end (from 0: no flip), the
+    # wall particle keeps its label wherever it is
+    ps["pos"][:] = [[0.41, 0.3], [0.41, 0.31], [0.41, 0.3], [0.38, 0.3]]
+    films.update(ps)
+    assert films.side_flips == 1
+    np.testing.assert_array_equal(ps["side"], [1.0, 1.0, 1.0, 1.0])
+
+
+# ---- masking equals removal ------------------------------------------------------------------------------------
+def two_waters(points="[[0.4, 0.0], [0.4, 0.6]]", viscosity="laminar", no_slip=True, body=False):
+    """A film between two jittered blocks of water moving against each other, no other wall."""
+    owner = 'body = "plate"\n[[bodies]]\nname = "plate"\nmoment_centre = [0.4, 0.0]' if body else ""
+    text = f"""
+[case]
+name = "two-waters"
+dim = 2
+[domain]
+min = [-0.3, -0.3]
+max = [1.1, 0.9]
+[fluid]
+rho0 = 1000.0
+nu = 1e-2
+gravity = [0.0, -9.81]
+jitter = 0.2
+blocks = [{{min = [0.0, 0.1], max = [0.4, 0.5], velocity = [0.3, -0.2]}},
+          {{min = [0.4, 0.1], max = [0.8, 0.5], velocity = [-0.4, 0.1]}}]
+[[walls]]
+type = "film"
+points = {points}
+{owner}
+[numerics]
+dp = 0.02
+sound_speed = 20.0
+viscosity = "{viscosity}"
+alpha = 0.1
+boundary = "mdbc"
+no_slip = {str(no_slip).lower()}
+density_diffusion = "fourtakas"
+[run]
+t_end = 1.0
+"""
+    return parse_case(load_toml(text))
+
+
+def disordered(case):
+    ps = build_particles(case)
+    rng = np.random.default_rng(7)
+    fluid = ps["kind"] == Kind.FLUID
+    ps["vel"][fluid] += rng.normal(0.0, 0.3, ps["vel"][fluid].shape)
+    ps["rho"][fluid] *= 1.0 + rng.uniform(0.0, 0.01, fluid.sum())
+    if case.numerics.no_slip:
+        ps["velv"] = ps["vel"].copy()
+    return ps
+
+
+def by_gid(ps, mask):
+    """Row indices of the particles in `mask`, in gid order."""
+    rows = np.flatnonzero(mask)
+    return rows[np.argsort(ps["gid"][rows])]
+
+
+@pytest.mark.parametrize("face", [-1.0, 1.0])
+def test_a_face_feels_nothing_of_the_other(face):
+    """The fluid on `face` gets the same bits with the other face's fluid and walls there as without them."""
+    case = two_waters()
+    full = disordered(case)
+    kind, x = full["kind"], full["pos"][:, 0]
+    mine = lambda ps: (ps["kind"] == Kind.FLUID) & (np.sign(ps["pos"][:, 0] - 0.4) == face)
+    other = ((kind == Kind.FLUID) & ~mine(full)) | ((kind == Kind.WALL) & (full["side"] == -face))
+    # the test means something: the other face's fluid and walls lie within a support of this face's fluid
+    near = np.abs(x - 0.4) < 2 * case.h
+    assert (near & mine(full)).any() and (near & other & (kind == Kind.FLUID)).any()
+    assert ((kind == Kind.WALL) & (full["side"] == -face) & (np.sign(x - 0.4) == face)).any()
+    part = ParticleSet(full.take(~other))
+    unmasked = full.copy()
+    unmasked["side"] = np.zeros(len(full))
+    a = FluidRHS(case, decomposition(case)).evaluate(full)
+    b = FluidRHS(case, decomposition(case)).evaluate(part)
+    c = FluidRHS(case, decomposition(case)).evaluate(unmasked)
+    ra, rb, rc = by_gid(full, mine(full)), by_gid(part, mine(part)), by_gid(unmasked, mine(unmasked))
+    np.testing.assert_array_equal(full["gid"][ra], part["gid"][rb])
+    assert len(ra) == 400
+    np.testing.assert_array_equal(a.acc[ra], b.acc[rb])
+    np.testing.assert_array_equal(a.drho[ra], b.drho[rb])
+    # the walls serving this face: the same densities from their ghost nodes (mDBC), and no-slip velocities
+    wa = by_gid(full, (full["kind"] == Kind.WALL) & (full["side"] == face))
+    wb = by_gid(part, (part["kind"] == Kind.WALL) & (part["side"] == face))
+    np.testing.assert_array_equal(full["rho"][wa], part["rho"][wb])
+    np.testing.assert_array_equal(full["velv"][wa], part["velv"][wb])
+    # and without the labels the other face is felt (what the comparison would catch)
+    assert not np.array_equal(a.acc[ra], c.acc[rc])
+
+
+# ---- conservation ----------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("viscosity, no_slip", [("laminar", True), ("artificial", False)])
+@pytest.mark.parametrize("points", ["[[0.4, 0.0], [0.4, 0.3]]", "[[0.4, 0.0], [0.4, 0.2], [0.5, 0.3]]"],
+                         ids=["straight", "bent"])
+def test_fluid_and_film_exchange_equal_and_opposite_momentum(points, viscosity, no_slip):
+    """The film (the only wall) is the body 'plate'; it ends inside the water (y = 0.3 < 0.5), so fluid past its
+    open end, labelled 0, meets both faces' walls."""
+    case = two_waters(points, viscosity, no_slip, body=True)
+    ps = disordered(case)
+    rates = FluidRHS(case, decomposition(case)).evaluate(ps)
+    fluid = ps["kind"] == Kind.FLUID
+    wall = ps["kind"] == Kind.WALL
+    body = rates.body
+    assert len(body.gid) == int(wall.sum()) == count_wall_particles(case, case.walls[0])
+    # unlabelled fluid within a support of both faces' walls
+    zero = ps["pos"][fluid & (ps["side"] == 0.0)]
+    for face in (-1.0, 1.0):
+        walls = ps["pos"][wall & (ps["side"] == face)]
+        r = np.linalg.norm(zero[:, None, :] - walls[None], axis=2)
+        assert (r < 2 * case.h).any()
+    fluid_gets = ps["mass"][fluid, None] * (rates.acc[fluid] - np.array(case.gravity))
+    scale = np.abs(fluid_gets).sum(axis=0) + np.abs(body.force).sum(axis=0)
+    residual = np.abs(fluid_gets.sum(axis=0) + body.force.sum(axis=0)) / scale
+    assert residual.max() < 1e-12, residual
+    assert np.abs(body.force.sum(axis=0)).max() > 1e-3 * np.abs(body.force).sum()   # a net force to conserve
+    assert np.abs(body.viscous).sum() > 0.01 * np.abs(body.force).sum()   # the viscous terms are exercised
+
+
+# ---- a short run of thin-plate-hydrostatic --------------------------------------------------------------------
+def test_thin_plate_holds_the_water_and_lets_none_through(tmp_path):
+    """dp = 0.02, 0.5 s (2098 steps; 4 to 40 s on one thread, by the machine's load): the force, averaged over
+    the last half (about four periods of the tank's sloshing, +-4 % around the mean), measured 0.0018 of
+    rho g (H1^2 - H2^2) / 2 (0.0037 at 0.3 s, 0.00065 at 1.0 s); asserted 0.005. The face pressures' rms errors,
+    measured 0.0099 (deep face) and 0.027 (shallow face: 10 particles below its surface's truncation);
+    asserted 0.05. No particle through the film, none flipping its label."""
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "psph", "thin-plate-hydrostatic", "--dp", "0.02", "--t-end", "0.5",
+                        "--out", str(out), "--quiet", "--threads", "1", "--set", "run.vtu=false",
+                        "--set", "run.pictures=false"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["films"] == {"side_flips": 0}
+    m = summary["metrics"]
+    assert m["particles_crossed"] == 0
+    assert m["reference_fx"] == pytest.approx(0.5 * 1000.0 * 9.81 * (0.4 ** 2 - 0.2 ** 2), rel=1e-12)
+    assert m["force_error"] < 0.005, m
+    assert m["face_pressure_error_minus"] < 0.05 and m["face_pressure_error_plus"] < 0.05, m
+
+
+# ---- bad input ---------------------------------------------------------------------------------------------------
+FILM_3D = """
+[case]
+name = "film-3d"
+dim = 3
+[domain]
+min = [-0.1, -0.1, -0.1]
+max = [0.9, 0.8, 0.3]
+[fluid]
+rho0 = 1000.0
+gravity = [0.0, -9.81, 0.0]
+blocks = [{min = [0.0, 0.0, 0.0], max = [0.4, 0.4, 0.2]}]
+[[walls]]
+type = "film"
+points = [[0.4, 0.0, 0.1], [0.4, 0.6, 0.1]]
+[numerics]
+dp = 0.02
+sound_speed = 28.0
+boundary = "mdbc"
+[run]
+t_end = 1.0
+"""
+BAD = {
+    "film-in-3d": (FILM_3D, ["walls[0]:", "2D polyline"]),
+    "one-point": (THIN_PLATE.replace(FILM_LINE, "points = [[0.4, 0.0]]"),
+                  ["walls[1].points", "at least two points, got 1"]),
+    "no-points": (THIN_PLATE.replace(FILM_LINE, ""), ["walls[1].points", "at least two points, got 0"]),
+    "segment-shorter-than-dp": (THIN_PLATE.replace(FILM_LINE, "points = [[0.4, 0.0], [0.4, 0.005], [0.4, 0.6]]"),
+                                ["walls[1].points", "segment 0 is 0.005 m long, shorter than dp"]),
+    "point-of-3-numbers": (THIN_PLATE.replace(FILM_LINE, "points = [[0.4, 0.0], [0.4, 0.6, 0.0]]"),
+                           ["walls[1].points[1]", "expected 2 finite numbers"]),
+    "dbc": (THIN_PLATE.replace('boundary = "mdbc"', 'boundary = "dbc"'), ["walls[1]:", "mDBC"]),
+    "film-with-velocity": (THIN_PLATE.replace(FILM_LINE, FILM_LINE + "\nvelocity = [0.1, 0.0]"),
+                           ["walls[1]:", "stands still", "velocity"]),
+    "film-with-corner": (THIN_PLATE.replace(FILM_LINE, FILM_LINE + "\nmin = [0.4, 0.0]"),
+                         ["walls[1].min", "no meaning for a film"]),
+    "points-on-a-box": (THIN_PLATE.replace('open_sides = ["+y"]', 'open_sides = ["+y"]\npoints = [[0.0, 0.0], [0.8, 0.0]]'),
+                        ["walls[0].points", "is for a film, not a box"]),
+}
+
+
+@pytest.mark.parametrize("name", BAD)
+def test_bad_films_are_named_in_one_line(name):
+    text, fragments = BAD[name]
+    with pytest.raises(CaseError) as err:
+        parse_case(load_toml(text))
+    message = str(err.value)
+    assert "\n" not in message
+    assert message.startswith(fragments[0]), message
+    for f in fragments:
+        assert f in message, (f, message)
