@@ -35,6 +35,12 @@ STUDIES = {
     # the spacing must divide the cylinder's centre and the flag's edges: 0.01, 0.005, 0.0025 m; the last
     # (D/40) would take about four hours on one core, so the study stops at D/20
     "turek-hron-cfd1": ([0.01, 0.005], [0.01], ["drag_error", "lift_error"]),
+    "thin-plate-hydrostatic": ([0.02, 0.01, 0.005], [0.02], ["force_error", "face_pressure_error_minus",
+                                                             "face_pressure_error_plus"]),
+    "elastic-plate-hydrostatic": ([0.05, 0.025, 0.0125], [0.05], ["deflection_error"]),
+    # the spacing must divide the cylinder's centre and the flag's edges (0.01, 0.005 m): D/20 is about 8 hours on
+    # one core here, so the study has D/10 only
+    "turek-hron-fsi2": ([0.01], [0.01], ["uy_amplitude_error", "uy_frequency_error"]),
 }
 QUICK_T_END = {"poiseuille-2d": 0.3, "taylor-green-2d": 0.5, "dam-break-2d": 0.4, "channel-2d": 2.0,
                "turek-hron-cfd1": 2.0}
