@@ -3,11 +3,11 @@
 The structure (a psph.solid Body: today a strip's beam model) is a film with a thickness (psph.coupling.films): its
 mid-line is the beam's chain of nodes, each wetted face carries layers of mDBC wall particles placed by their
 segment, fraction along it and depth, so that they follow the deformed mid-line; their velocity is the mid-line's
-there. The fluid's force on each of them is summed on the rank that owns the particle, and the structure's owner
-rank (rank 0) gathers them in global-id order, spreads each to its segment's two nodes by the segment's linear
-shape functions (the total force is kept; the moment of a force about the mid-line, from a particle's depth, is
-not carried: the beam takes no nodal moments yet), advances the structure by the fluid's step and broadcasts
-the new node positions and velocities, or the structure's failure, which every rank then raises.
+there (the section's rotation rate is left out). The fluid's force on each of them is summed on the rank that owns
+the particle, and the structure's owner rank (rank 0) gathers them in global-id order, spreads each to its
+segment's two nodes by the segment's linear shape functions, with the moment of its offset from the mid-line to
+the nodes' rotations (force and moment are kept), advances the structure by the fluid's step and broadcasts the
+new node positions and velocities, or the structure's failure, which every rank then raises.
 
 In the symplectic step the structure advances once, from t to t + dt, under the fluid's force at t + dt/2 (the
 force whose pair terms move the fluid over the step): the impulse it receives, F dt, is the one the fluid gives
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from psph.coupling.films import Layout, lay_out
+from psph.coupling.films import Layout, film_normals, lay_out
 from psph.errors import SimulationDiverged
 
 OWNER = 0   # the rank that advances the structure
@@ -86,6 +86,7 @@ class CoupledStructure:
         self.points = self.body.node_positions()[self.chain]
         self.velocities = self.body.node_velocities()[self.chain]
         self.nodal_forces = np.zeros((self.body.nodes, self.dim))
+        self.nodal_moments = np.zeros(self.body.nodes)
         # wall seconds of the coupling's parts (this rank): the gather and broadcast (with, off the owner, the wait
         # for its step), the owner's structure step, and the placing of the particles after it
         self.seconds = {"exchange": 0.0, "structure_step": 0.0, "placement": 0.0}
@@ -93,14 +94,24 @@ class CoupledStructure:
     def _mine(self, gid: np.ndarray) -> np.ndarray:
         return (gid >= self.first_gid) & (gid < self.first_gid + self.count)
 
-    def spread(self, force: np.ndarray) -> np.ndarray:
-        """The particles' forces (count, dim), in global-id order, as nodal forces: each to its segment's nodes."""
+    def spread(self, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The particles' forces (count, dim), in global-id order, as nodal forces and moments: each force to its
+        segment's two nodes with the linear shape functions' weights (which keeps the total and its moment about any
+        point, as applied at the mid-line), and the moment of its offset from the mid-line, depth n x F, to the
+        same nodes' rotations with the same weights (so the total moment is the particles')."""
         lay = self.layout
-        out = np.zeros((self.body.nodes, self.dim))
+        forces = np.zeros((self.body.nodes, self.dim))
+        moments = np.zeros(self.body.nodes)
         start, end = self.chain[lay.seg], self.chain[lay.seg + 1]
-        np.add.at(out, start, (1.0 - lay.frac)[:, None] * force)
-        np.add.at(out, end, lay.frac[:, None] * force)
-        return out
+        w0, w1 = 1.0 - lay.frac, lay.frac
+        np.add.at(forces, start, w0[:, None] * force)
+        np.add.at(forces, end, w1[:, None] * force)
+        n = film_normals(self.points)[lay.seg]
+        arm = lay.depth[:, None] * n
+        offset_moment = arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0]
+        np.add.at(moments, start, w0 * offset_moment)
+        np.add.at(moments, end, w1 * offset_moment)
+        return forces, moments
 
     def exchange(self, forces, t: float, dt: float) -> None:
         """Collective: gather the fluid's forces on the structure's particles (a BodyPairForces of this rank's
@@ -117,8 +128,8 @@ class CoupledStructure:
             force = np.zeros((self.count, self.dim))
             order = np.argsort(got["gid"], kind="stable")
             force[got["gid"][order] - self.first_gid] = got["force"][order]
-            self.nodal_forces = self.spread(force)
-            state = self._advance(self.nodal_forces, t, dt)
+            self.nodal_forces, self.nodal_moments = self.spread(force)
+            state = self._advance(t, dt)
             step = time.perf_counter() - t1
         failure, points, velocities = self.dec.broadcast(state)
         self.seconds["structure_step"] += step
@@ -127,10 +138,11 @@ class CoupledStructure:
             raise SimulationDiverged(failure)
         self.points, self.velocities = points, velocities
 
-    def _advance(self, nodal_forces, t, dt):
-        """(failure message or '', chain positions, chain velocities) after a step of the owner's body."""
+    def _advance(self, t, dt):
+        """(failure message or '', chain positions, chain velocities) after a step of the owner's body under the
+        nodal forces and moments."""
         try:
-            self.body.set_nodal_forces(nodal_forces)
+            self.body.set_nodal_forces(self.nodal_forces, self.nodal_moments)
             self.body.advance(dt)
         except Exception as exc:   # a structure that fails must stop every rank, not leave them waiting
             return (f"the structure failed in its step from t = {t:.6g} s (dt = {dt:.3g} s): {exc} (likely "

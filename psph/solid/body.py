@@ -10,7 +10,8 @@ here knows about SPH or MPI.
     node_positions()           (n, dim) current positions
     node_velocities()          (n, dim) current velocities
     surface()                  a Surface: facets on the nodes, positions, unit normals, shape functions
-    set_nodal_forces(f)        (n, dim) external forces, N, held over the following steps until changed
+    set_nodal_forces(f, m)     (n, dim) external forces, N, held over the following steps until changed, and
+                               optionally nodal moments m (2D beams: (n,), N m, on their rotation dofs)
     advance(dt)                advance by dt (in sub-steps where the body needs them); returns the sub-steps
     save_state()               {name: array or number}: restore_state of it continues bit for bit, also in a
     restore_state(state)       freshly built body of the same case (a restart)
@@ -60,7 +61,7 @@ class Body(Protocol):
 
     def surface(self) -> "Surface": ...
 
-    def set_nodal_forces(self, forces) -> None: ...
+    def set_nodal_forces(self, forces, moments=None) -> None: ...
 
     def advance(self, dt: float) -> int: ...
 
@@ -169,7 +170,8 @@ def surface_of(structure, half_thickness: float | None = None) -> Surface:
 class NewmarkBody:
     """A Structure and its Newmark integrator (psph.solid.integrate.Newmark) as a Body: the integrator a
     structure-only run would use (FEModel.integrator, FEWing.integrator); advance(dt) replaces its dt.
-    set_nodal_forces writes the first dim components of each node's applied load (no nodal moments)."""
+    set_nodal_forces writes the first dim components of each node's applied load, and the moments into a 2D beam's
+    rotation dofs (a structure without rotation dofs refuses them)."""
 
     def __init__(self, integrator, surface: Surface | None = None, max_dt: float | None = None):
         self.nm = integrator
@@ -192,10 +194,14 @@ class NewmarkBody:
     def surface(self) -> Surface:
         return self._surface.at(self.node_positions())
 
-    def set_nodal_forces(self, forces) -> None:
+    def set_nodal_forces(self, forces, moments=None) -> None:
         s = self.structure
         new = np.zeros_like(s.applied)
         new.reshape(-1, s.dofs_per_node)[:, : s.dim] = forces
+        if moments is not None:
+            if s.dim != 2 or s.dofs_per_node != 3:
+                raise ValueError("nodal moments need a 2D beam's rotation dofs")
+            new.reshape(-1, 3)[:, 2] = moments
         jump = new - s.applied
         s.applied[:] = new
         self.nm.load_changed(jump)
@@ -242,7 +248,9 @@ class QuasiFlexibleBody:
     def surface(self) -> Surface:
         return self._surface.at(self.node_positions())
 
-    def set_nodal_forces(self, forces) -> None:
+    def set_nodal_forces(self, forces, moments=None) -> None:
+        if moments is not None:
+            raise ValueError("the quasi-flexible wing's nodes take no moments")
         self.wing.applied = self._dead + np.asarray(forces, dtype=float)
 
     def advance(self, dt: float) -> int:
