@@ -623,8 +623,8 @@ def _validate(case: Case) -> None:
     _validate_stability(case)
     _validate_hydrostatic(case)
     _validate_probes(case)
-    _validate_bodies(case)
     _validate_coupling(case)
+    _validate_bodies(case)
     problem = _validation_problem(case)
     if problem:
         raise CaseError("case.validation", *problem)
@@ -1140,7 +1140,9 @@ def apply_overrides(doc: dict, overrides: list[str]) -> dict:
 def _optional_sections(doc: dict) -> set:
     """Sections whose keys all have defaults, so a case file may leave them out."""
     solid = _solid_config()
-    return set(solid.OPTIONAL_SECTIONS) if solid.is_structure_case(doc) else set()
+    if solid.is_structure_case(doc):
+        return set(solid.OPTIONAL_SECTIONS)
+    return {"solid_numerics"} if "solid" in doc else set()   # a structure in the fluid
 
 
 def toml_value(v) -> str:

@@ -145,8 +145,9 @@ class CoupledStructure:
             self.body.set_nodal_forces(self.nodal_forces, self.nodal_moments)
             self.body.advance(dt)
         except Exception as exc:   # a structure that fails must stop every rank, not leave them waiting
-            return (f"the structure failed in its step from t = {t:.6g} s (dt = {dt:.3g} s): {exc} (likely "
-                    f"cause: a load too large for its Newton iterations; try a smaller numerics.cfl)", None, None)
+            # in a fluid case the structure takes the fluid's step: its own advice (solid_numerics.dt) does not apply
+            reason = str(exc).replace("solid_numerics.dt", "numerics.cfl (the structure takes the fluid's step)")
+            return f"the structure failed in its step from t = {t:.6g} s (dt = {dt:.3g} s): {reason}", None, None
         return "", self.body.node_positions()[self.chain], self.body.node_velocities()[self.chain]
 
     def place(self, ps) -> None:

@@ -222,7 +222,10 @@ def _check_fields(path, fields: dict, dim: int) -> None:
                               f"of {describe(Kind)} (corrupt checkpoint)")
     if not (fields["rho"] > 0).all() or not (fields["mass"] > 0).all():
         raise CheckpointError(f"{path}: a density or mass is not positive (corrupt checkpoint)")
-    _, first, counts = np.unique(fields["pos"], axis=0, return_index=True, return_counts=True)
+    # two particles serving opposite faces of a film may share a place (a film's faces' layers coincide when its
+    # thickness is a whole number of spacings): the side label tells them apart
+    place = fields["pos"] if "side" not in fields else np.column_stack([fields["pos"], fields["side"]])
+    _, first, counts = np.unique(place, axis=0, return_index=True, return_counts=True)
     if (counts > 1).any():
         i = int(first[np.flatnonzero(counts > 1)[0]])
         raise CheckpointError(f"{path}: particle {int(fields['gid'][i])} shares its position with another "

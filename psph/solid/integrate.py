@@ -32,8 +32,10 @@ class NewtonSettings:
     refresh_after: int = 4          # ... and refresh it when a step needs more iterations than this
 
 
-# how far dt may move from the dt a kept factorisation was formed at (relative) before it is formed anew
-KEPT_DT_CHANGE = 0.05
+# how far dt may move from the dt a kept factorisation was formed at (relative) before it is formed anew: beyond
+# about 0.5 % a beam's modified Newton needs more iterations than refresh_after allows (measured), and the
+# factorisation would be dropped after the step anyway
+KEPT_DT_CHANGE = 0.005
 
 
 class Newmark:
