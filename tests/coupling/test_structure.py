@@ -37,7 +37,7 @@ from psph.config import apply_overrides, load_toml, parse_case
 from psph.coupling.films import film_normals
 from psph.coupling.structure import CoupledStructure, faces_of, reference_polyline, structure_body
 from psph.decomposition.slabs import Decomposition
-from psph.errors import CaseError, CheckpointError, SimulationDiverged
+from psph.errors import CaseError, SimulationDiverged
 from psph.forces import BodyForces
 from psph.kinds import Kind
 from psph.particles import ParticleSet
