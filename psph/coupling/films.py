@@ -18,9 +18,12 @@ normal per pair (the same one-sidedness, paid for in every pair term); the layer
 validated mDBC unchanged.
 
 The labels of fluid particles follow the geometry: a particle within reach of a film (the depth of its walls and a
-kernel support: wherever it could meet the far face's walls), whose nearest point of the film is not on its open
-edge, takes the side of that point's normal; beyond an edge it is 0 and sees both faces (the flow around a wing's leading edge). A label that flips from one face to
-the other between two steps is a particle through the film: `Films.update` counts them (`side_flips`).
+kernel support: wherever it could meet the far face's walls) takes the side of its nearest film point's normal,
++-(f + 1). Where that point is an open end of the film, the particle is beyond its edge: labelled +-(f + 1.5) by
+the side of the edge's line, it meets the fluid of both faces (the flow round a wing's leading edge) but only
+its own side's wall, so that the other face's walls, laid out on its side, do not pull or push it round the edge.
+A label that flips from one face to the other between two steps (not beyond an edge) is a particle through the
+film: `Films.update` counts them (`side_flips`).
 
 2D films are polylines (line2 facets); 3D films come with the coupled wing.
 """
@@ -149,8 +152,8 @@ def validate_film(case, path: str, w) -> None:
 @njit(cache=True, error_model="numpy")
 def _polyline_sides(pos, fluid, seg_a, seg_n, seg_len, seg_film, open_start, open_end, film_segs, film_box, reach,
                     side):
-    """side[i] for the particles with fluid[i]: the label of the nearest film point within reach, 0 where there is
-    none or it is an open end of its polyline. Film f's segments are film_segs[f, 0] .. film_segs[f, 1] - 1, and
+    """side[i] for the particles with fluid[i]: the label of the nearest film point within reach (0 where there is
+    none), +-(f + 1.5) where that point is an open end of film f's polyline. Film f's segments are film_segs[f, 0] .. film_segs[f, 1] - 1, and
     only particles inside its box film_box[f] (x_lo, y_lo, x_hi, y_hi: the segments' within reach) look at them."""
     for i in range(pos.shape[0]):
         if not fluid[i]:
@@ -171,10 +174,8 @@ def _polyline_sides(pos, fluid, seg_a, seg_n, seg_len, seg_film, open_start, ope
                 d2 = dx * dx + dy * dy
                 if d2 < best:
                     best = d2
-                    if at_edge:
-                        label = 0.0
-                    else:
-                        label = seg_film[s] if rx * seg_n[s, 0] + ry * seg_n[s, 1] >= 0.0 else -seg_film[s]
+                    film = seg_film[s] + 0.5 if at_edge else seg_film[s]
+                    label = film if rx * seg_n[s, 0] + ry * seg_n[s, 1] >= 0.0 else -film
         side[i] = label
 
 
@@ -238,7 +239,8 @@ class Films:
         side = ps["side"]
         before = side.copy()
         self.labels(ps["pos"], ps["kind"] == Kind.FLUID, side)
-        self.side_flips += int(np.count_nonzero((before != 0.0) & (side == -before)))
+        within = (before != 0.0) & (np.abs(before) % 1.0 == 0.0)   # not beyond an edge, where sides meet
+        self.side_flips += int(np.count_nonzero(within & (side == -before)))
 
 
 def initial_sides(case, pos: np.ndarray, kind: np.ndarray, wall_side: np.ndarray, moving=None) -> np.ndarray:

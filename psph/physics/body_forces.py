@@ -87,7 +87,7 @@ def body_force_kernel(dim: int, kern: int, visc: int, films: bool = False):
                     kj = kind[j]
                     if not (kj == Kind.FLUID or kj == Kind.INLET or kj == Kind.OUTLET):
                         continue
-                    if films and not same_side(side[j], side[b]):
+                    if films and not same_side(side[j], side[b], True):
                         continue
                     # the pair as the fluid particle j sees it: x_jb, v_jb
                     dx = X[0, j] - X[0, b]

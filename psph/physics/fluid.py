@@ -98,10 +98,16 @@ def is_buffer(k):
 
 
 @njit(inline="always", cache=True)
-def same_side(side_i, side_j):
-    """False for a pair on opposite faces of one thin film (psph.coupling.films): film side labels +-(f + 1) for
-    the faces of film f, 0 away from films, as floats (they vectorise with the lanes' other terms)."""
-    return (side_i == 0.0) | (side_j != -side_i)
+def same_side(side_i, side_j, wall_j):
+    """False for a pair a thin film separates (psph.coupling.films). Side labels, as floats (they vectorise with the
+    lanes' other terms): +-(f + 1) on the faces of film f, +-(f + 1.5) beyond an open edge of it (the sign: the side
+    of the edge's line), 0 away from films. Two particles on opposite sides of one film are apart if both lie
+    within its extent, or if j is a wall (`wall_j`): a face's walls lie on the other face's side, where the fluid
+    going round the edge must not feel them; fluid beyond the edge meets the fluid of both faces."""
+    a, b = abs(side_i), abs(side_j)
+    film_a, film_b = np.floor(a), np.floor(b)
+    within = (a == film_a) & (b == film_b)
+    return ~((side_i * side_j < 0.0) & (film_a == film_b) & (wall_j | within))
 
 
 @njit(inline="always", cache=True)
@@ -359,7 +365,7 @@ def rates_kernel(sw: Switches):
                             in_row = (lane[Q_ID, l] >= first) & (lane[Q_ID, l] < last)
                             keep = in_row & (r2 < s2) & (r2 != zero)
                             if films:
-                                keep = keep & same_side(side_i, side[j])
+                                keep = keep & same_side(side_i, side[j], kind[j] == Kind.WALL)
                             f = (kernel_f32(kern, np.sqrt(r2) * inv_h, a_d, h) if per_lane
                                  else kernel_f(kern, np.sqrt(r2) * inv_h, a_d, h))
                             fx = f * dx

@@ -139,7 +139,7 @@ def _lane_terms(lane, l, j, dim, kern, buffers, films, side, side0, x0, X, rho, 
         r2 += da * da
     keep = in_row & (r2 < s2) & fluid_like(kind[j], buffers)
     if films:
-        keep = keep & same_side(side0, side[j])
+        keep = keep & same_side(side[j], side0, True)   # side0: a wall's ghost node
     q = np.sqrt(r2) / h
     w = kernel_w(kern, q, a_d)
     f = -kernel_f(kern, q, a_d, h)  # grad_0 W(x_0 - x_j) = f * (x_j - x_0)

@@ -11,7 +11,7 @@ measured bit for bit (difference 0.0) in acc, drho and the face's wall densities
 Conservation: every fluid-film pair a fluid particle keeps enters the body force with the opposite sign, and
 the body kernel leaves out the pairs the pair kernel leaves out. Measured: 0 to 3e-16 of the sum of the terms'
 magnitudes (laminar + no-slip and artificial viscosity, a straight and a bent film, with fluid past the film's
-open end labelled 0 and seeing both faces); asserted 1e-12 as in test_body_forces.
+open end labelled +-1.5 and meeting both faces' fluid); asserted 1e-12 as in test_body_forces.
 """
 
 import json
@@ -139,7 +139,8 @@ def test_a_second_film_labels_its_walls_two():
 # ---- the fluid's side labels -----------------------------------------------------------------------------------
 def test_labels_follow_the_nearest_film_point():
     """Film 1 at x = 0.4 upwards from y = 0 to 0.6 (normal +x); film 2 at x = 0.7 downwards from 0.6 to 0.1
-    (normal -x). Past an open end, or farther than `reach`, the label is 0; rows not in the mask are left alone."""
+    (normal -x). Farther than `reach` the label is 0; past an open end it is +-(f + 1.5), by the side of the end
+    segment's line; rows not in the mask are left alone."""
     case = thin_plate(extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.7, 0.6], [0.7, 0.1]]\n')
     films = Films(case)
     dp, reach = case.numerics.dp, films.reach
@@ -150,12 +151,12 @@ def test_labels_follow_the_nearest_film_point():
         (0.41, 0.3): 1.0, (0.39, 0.3): -1.0,                    # either face of film 1
         (0.4 + 0.99 * reach, 0.3): 1.0, (0.4 - 0.99 * reach, 0.3): -1.0,
         (0.4 + 1.01 * reach, 0.3): 0.0, (0.4 - 1.01 * reach, 0.3): 0.0,   # out of reach
-        (0.42, 0.599): 1.0, (0.42, 0.601): 0.0, (0.38, 0.65): 0.0,   # below and beyond the open top end
-        (0.4, 0.65): 0.0,                                          # straight above it
-        (0.42, -0.001): 0.0,                                       # below the open bottom end
+        (0.42, 0.599): 1.0, (0.42, 0.601): 1.5, (0.38, 0.65): -1.5,  # below and beyond the open top end
+        (0.4, 0.65): 1.5,                                          # straight above it: on the line, the normal's side
+        (0.42, -0.001): 1.5,                                       # below the open bottom end
         (0.4, 0.3): 1.0,                                           # on the film: the normal's side
         (0.69, 0.3): 2.0, (0.71, 0.3): -2.0,                       # film 2: its normal is -x
-        (0.72, 0.101): -2.0, (0.72, 0.099): 0.0,                   # its open end at the bottom
+        (0.72, 0.101): -2.0, (0.72, 0.099): -2.5,                  # its open end at the bottom
     }
     pos = np.array(list(probes))
     expected = np.array(list(probes.values()))
@@ -175,7 +176,7 @@ def test_update_counts_particles_through_a_film():
                       "side": np.array([-1.0, 1.0, 0.0, 1.0])})
     films.update(ps)
     assert films.side_flips == 0
-    # particle 0 goes through the film, 1 stays on its face, 2 comes round the open end (from 0: no flip), the
+    # particle 0 goes through the film, 1 stays on its face, 2 comes round the open end (from -1.5: no flip), the
     # wall particle keeps its label wherever it is
     ps["pos"][:] = [[0.41, 0.3], [0.41, 0.31], [0.41, 0.3], [0.38, 0.3]]
     films.update(ps)
@@ -274,7 +275,7 @@ def test_a_face_feels_nothing_of_the_other(face):
                          ids=["straight", "bent"])
 def test_fluid_and_film_exchange_equal_and_opposite_momentum(points, viscosity, no_slip):
     """The film (the only wall) is the body 'plate'; it ends inside the water (y = 0.3 < 0.5), so fluid past its
-    open end, labelled 0, meets both faces' walls."""
+    open end, labelled +-1.5, meets the fluid of both faces and its own side's walls."""
     case = two_waters(points, viscosity, no_slip, body=True)
     ps = disordered(case)
     rates = FluidRHS(case, decomposition(case)).evaluate(ps)
@@ -282,8 +283,8 @@ def test_fluid_and_film_exchange_equal_and_opposite_momentum(points, viscosity, 
     wall = ps["kind"] == Kind.WALL
     body = rates.body
     assert len(body.gid) == int(wall.sum()) == count_wall_particles(case, case.walls[0])
-    # unlabelled fluid within a support of both faces' walls
-    zero = ps["pos"][fluid & (ps["side"] == 0.0)]
+    # fluid beyond the film's end within a support of both faces' walls
+    zero = ps["pos"][fluid & (np.abs(ps["side"]) == 1.5)]
     for face in (-1.0, 1.0):
         walls = ps["pos"][wall & (ps["side"] == face)]
         r = np.linalg.norm(zero[:, None, :] - walls[None], axis=2)
