@@ -86,8 +86,8 @@ class Simulation:
             if problem:
                 raise CheckpointError(f"checkpoint {restart} holds a state the run cannot continue from: {problem}")
         self.observer = make_observer(case)
-        if self.integrator.structure is not None:
-            self.observer.attach(self.integrator.structure)
+        if self.structure is not None:
+            self.observer.attach(self.structure)
         self.pictures = RunPictures(case, self.out / PICTURES, enabled=self.root and case.run.pictures)
         self.probes = make_probes(case, self.rhs, self.dec, self.out, self.t,
                                   self.step_index if restart is not None else None)
@@ -300,6 +300,7 @@ class Simulation:
         status, message = "completed", ""
         last_good = None
         steady = []  # wall seconds of each step's compute after the first, output and rebalancing left out
+        self._coupling_base = None   # the coupling's seconds after the first step (which loads the kernels)
         try:
             while not self._done(start_step):
                 last_good = self._save_last_good()
@@ -379,7 +380,7 @@ class Simulation:
 
     def _coupling_summary(self, step_seconds: float) -> dict:
         """Each coupling part's seconds over the steps after the first (rank 0's), and its fraction of them."""
-        base = getattr(self, "_coupling_base", None) or {k: 0.0 for k in self._coupling_seconds()}
+        base = self._coupling_base or {k: 0.0 for k in self._coupling_seconds()}
         seconds = {k: v - base[k] for k, v in self._coupling_seconds().items()}
         total = sum(seconds.values())
         fraction = {k: v / step_seconds if step_seconds > 0 else 0.0 for k, v in seconds.items()}

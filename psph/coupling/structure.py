@@ -17,6 +17,7 @@ structure's state at t + dt at the end of it.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -46,21 +47,27 @@ def faces_of(case) -> tuple:
 
 
 def structure_layout(case, points) -> Layout:
-    c = case.coupling
-    layers = max(c.layers, _support_layers(case))
+    """The structure's particles along its mid-line `points`: coupling.layers on each wetted face, at least a kernel
+    support's."""
+    from psph.config import wall_layers_for
+
+    layers = wall_layers_for(case.h, case.numerics.dp, case.coupling.layers)
     return lay_out(points, case.numerics.dp, layers, faces_of(case), 0.5 * case.structure.solid.thickness)
 
 
-def _support_layers(case) -> int:
-    from psph.config import wall_layers_for
-
-    return wall_layers_for(case.h, case.numerics.dp, 1)
-
-
 def reference_polyline(case) -> np.ndarray:
-    """The mid-line's nodes at rest."""
-    body = structure_body(case)
-    return body.node_positions()[strip_chain(body)]
+    """The mid-line's nodes at rest (read-only: shared by the builders, the films and the counts at start-up)."""
+    return _rest_polyline(case.structure)
+
+
+@functools.lru_cache(maxsize=4)
+def _rest_polyline(structure) -> np.ndarray:
+    from psph.solid.body import build_body
+
+    body = build_body(structure)
+    points = body.node_positions()[strip_chain(body)]
+    points.flags.writeable = False
+    return points
 
 
 def structure_particles(case, film_index: int):
@@ -84,6 +91,7 @@ class CoupledStructure:
         self.count = len(self.layout)
         self.dim = case.dim
         self.points = self.body.node_positions()[self.chain]
+        self.rest = self.points.copy()   # the mid-line at rest, which a restore leaves as it is
         self.velocities = self.body.node_velocities()[self.chain]
         self.nodal_forces = np.zeros((self.body.nodes, self.dim))
         self.nodal_moments = np.zeros(self.body.nodes)

@@ -32,7 +32,7 @@ class ElasticPlateObserver(Observer):
     def attach(self, structure):
         """The coupled structure (psph.coupling.structure.CoupledStructure), on every rank."""
         self.structure = structure
-        ref = structure.body.structure.X[structure.chain]
+        ref = structure.rest
         self.mid = int(np.argmin(np.abs(ref[:, 0] - self.mid_x)))
         self.reference = ref[self.mid]
 

@@ -13,6 +13,7 @@ block corner plus a whole number of spacings dp, as psph.cases.build fills it).
 
 from __future__ import annotations
 
+import importlib
 import math
 from array import array
 
@@ -537,43 +538,21 @@ OBSERVERS = {"none": Observer, "hydrostatic": HydrostaticObserver, "poiseuille":
              "cavity": CavityObserver}
 
 
-def _observer_in_module(kind):
-    # observers in modules of their own, which build on this one
-    if kind == "channel":
-        from psph.validation.channel import ChannelObserver
-
-        return ChannelObserver
-    if kind == "turek_hron_cfd":
-        from psph.validation.turek_hron_cfd import TurekHronCfdObserver
-
-        return TurekHronCfdObserver
-    if kind == "thin_plate":
-        from psph.validation.thin_plate import ThinPlateObserver
-
-        return ThinPlateObserver
-    if kind == "elastic_plate":
-        from psph.validation.elastic_plate import ElasticPlateObserver
-
-        return ElasticPlateObserver
-    if kind == "elastic_gate":
-        from psph.validation.elastic_gate import ElasticGateObserver
-
-        return ElasticGateObserver
-    if kind == "turek_hron_fsi":
-        from psph.validation.turek_hron_fsi import TurekHronFsiObserver
-
-        return TurekHronFsiObserver
-    from psph.validation.wind_tunnel import WindTunnelObserver
-
-    return WindTunnelObserver
+# observers in modules of their own (which build on this one), imported when a case asks for them
+OBSERVER_MODULES = {"channel": ("channel", "ChannelObserver"), "wind_tunnel": ("wind_tunnel", "WindTunnelObserver"),
+                    "turek_hron_cfd": ("turek_hron_cfd", "TurekHronCfdObserver"),
+                    "thin_plate": ("thin_plate", "ThinPlateObserver"),
+                    "elastic_plate": ("elastic_plate", "ElasticPlateObserver"),
+                    "elastic_gate": ("elastic_gate", "ElasticGateObserver"),
+                    "turek_hron_fsi": ("turek_hron_fsi", "TurekHronFsiObserver")}
 
 
 def make_observer(case) -> Observer:
     """The observer for `case.case.validation`."""
     kind = case.case.validation
-    if kind in ("channel", "wind_tunnel", "turek_hron_cfd", "thin_plate", "elastic_plate", "elastic_gate",
-                "turek_hron_fsi"):
-        return _observer_in_module(kind)(case)
+    if kind in OBSERVER_MODULES:
+        module, name = OBSERVER_MODULES[kind]
+        return getattr(importlib.import_module(f"psph.validation.{module}"), name)(case)
     if kind not in OBSERVERS:
         raise ValueError(f"no observer for validation {kind!r}; known: {', '.join(OBSERVERS)}")
     return OBSERVERS[kind](case)

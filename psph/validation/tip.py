@@ -16,7 +16,7 @@ class TipObserver(Observer):
 
     def attach(self, structure):
         self.structure = structure
-        self.tip0 = structure.body.structure.X[structure.chain[-1]].copy()
+        self.tip0 = structure.rest[-1]
 
     def _row(self, t, fields, reduce):
         if self.structure is None:

@@ -85,8 +85,8 @@ t_end = 1.0
     return parse_case(load_toml(text))
 
 
-def disordered_rates(case):
-    """One evaluation on random velocities and densities (no sum cancels by symmetry)."""
+def disordered(case):
+    """The case's particles with random velocities and densities (no sum cancels by symmetry)."""
     ps = build_particles(case)
     rng = np.random.default_rng(7)
     fluid = ps["kind"] == Kind.FLUID
@@ -94,6 +94,12 @@ def disordered_rates(case):
     ps["rho"][fluid] *= 1.0 + rng.uniform(0.0, 0.01, fluid.sum())
     if case.numerics.no_slip:
         ps["velv"] = ps["vel"].copy()
+    return ps
+
+
+def disordered_rates(case):
+    """One evaluation on random velocities and densities."""
+    ps = disordered(case)
     return ps, FluidRHS(case, decomposition(case)).evaluate(ps)
 
 

@@ -26,18 +26,14 @@ from psph.cases import builtin_cases
 from psph.cases.build import build_particles, count_particles, count_wall_particles
 from psph.config import load_toml, parse_case
 from psph.coupling.films import Films, film_layers, film_normals, film_particle_count, film_particles, film_points
-from psph.decomposition.slabs import Decomposition
 from psph.errors import CaseError
 from psph.kinds import KIND_DTYPE, Kind
 from psph.particles import ParticleSet
+from test_body_forces import decomposition, disordered
 
 THIN_PLATE = builtin_cases()["thin-plate-hydrostatic"].read_text()
 FILM_LINE = "points = [[0.4, 0.0], [0.4, 0.6]]   # upwards: its +side (the normal's) is the right"
 BENT = [[0.4, 0.0], [0.4, 0.3], [0.55, 0.45], [0.7, 0.47]]   # segments 0.3, 0.212, 0.151 m: none a whole dp count
-
-
-def decomposition(case):
-    return Decomposition(None, case.domain.min, case.domain.max, case.periodic, 2 * case.h)
 
 
 def thin_plate(points=None, dp=None, extra_walls=""):
@@ -218,17 +214,6 @@ density_diffusion = "fourtakas"
 t_end = 1.0
 """
     return parse_case(load_toml(text))
-
-
-def disordered(case):
-    ps = build_particles(case)
-    rng = np.random.default_rng(7)
-    fluid = ps["kind"] == Kind.FLUID
-    ps["vel"][fluid] += rng.normal(0.0, 0.3, ps["vel"][fluid].shape)
-    ps["rho"][fluid] *= 1.0 + rng.uniform(0.0, 0.01, fluid.sum())
-    if case.numerics.no_slip:
-        ps["velv"] = ps["vel"].copy()
-    return ps
 
 
 def by_gid(ps, mask):
