@@ -18,11 +18,13 @@ structure's state at t + dt at the end of it.
 from __future__ import annotations
 
 import functools
+import math
 import time
 
 import numpy as np
+from numba import njit
 
-from psph.coupling.films import Layout, film_normals, lay_out
+from psph.coupling.films import Layout, lay_out
 from psph.errors import SimulationDiverged
 
 OWNER = 0   # the rank that advances the structure
@@ -95,6 +97,9 @@ class CoupledStructure:
         self.velocities = self.body.node_velocities()[self.chain]
         self.nodal_forces = np.zeros((self.body.nodes, self.dim))
         self.nodal_moments = np.zeros(self.body.nodes)
+        lay = self.layout
+        self._ends = (self.chain[lay.seg], self.chain[lay.seg + 1])   # each particle's segment's nodes
+        self._offset = lay.face * lay.mirror   # each particle's mDBC offset along its segment's normal
         # wall seconds of the coupling's parts (this rank): the gather and broadcast (with, off the owner, the wait
         # for its step), the owner's structure step, and the placing of the particles after it
         self.seconds = {"exchange": 0.0, "structure_step": 0.0, "placement": 0.0}
@@ -110,15 +115,8 @@ class CoupledStructure:
         lay = self.layout
         forces = np.zeros((self.body.nodes, self.dim))
         moments = np.zeros(self.body.nodes)
-        start, end = self.chain[lay.seg], self.chain[lay.seg + 1]
-        w0, w1 = 1.0 - lay.frac, lay.frac
-        np.add.at(forces, start, w0[:, None] * force)
-        np.add.at(forces, end, w1[:, None] * force)
-        n = film_normals(self.points)[lay.seg]
-        arm = lay.depth[:, None] * n
-        offset_moment = arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0]
-        np.add.at(moments, start, w0 * offset_moment)
-        np.add.at(moments, end, w1 * offset_moment)
+        _spread(self.points, lay.seg, lay.frac, lay.depth, *self._ends, np.ascontiguousarray(force, dtype=float),
+                forces, moments)
         return forces, moments
 
     def exchange(self, forces, t: float, dt: float) -> None:
@@ -134,8 +132,7 @@ class CoupledStructure:
         if self.dec.rank == OWNER:
             t1 = time.perf_counter()
             force = np.zeros((self.count, self.dim))
-            order = np.argsort(got["gid"], kind="stable")
-            force[got["gid"][order] - self.first_gid] = got["force"][order]
+            force[got["gid"] - self.first_gid] = got["force"]   # in global-id order (each gid is owned once)
             self.nodal_forces, self.nodal_moments = self.spread(force)
             state = self._advance(t, dt)
             step = time.perf_counter() - t1
@@ -161,16 +158,9 @@ class CoupledStructure:
     def place(self, ps) -> None:
         """Put this rank's structure particles on the current mid-line: positions, velocities, mDBC offsets."""
         t0 = time.perf_counter()
-        rows = np.flatnonzero(self._mine(ps["gid"]))
-        if not len(rows):
-            return
-        k = ps["gid"][rows] - self.first_gid
         lay = self.layout
-        pos, off = lay.place(self.points)
-        ps["pos"][rows] = pos[k]
-        ps["offset"][rows] = off[k]
-        a, b = self.velocities[lay.seg[k]], self.velocities[lay.seg[k] + 1]
-        ps["vel"][rows] = a + lay.frac[k][:, None] * (b - a)
+        _place(ps["gid"], self.first_gid, self.points, self.velocities, lay.seg, lay.frac, lay.depth, self._offset,
+               ps["pos"], ps["offset"], ps["vel"])
         self.seconds["placement"] += time.perf_counter() - t0
 
     # ---- checkpoints ----
@@ -182,3 +172,53 @@ class CoupledStructure:
         self.body.restore_state(state)
         self.points = self.body.node_positions()[self.chain]
         self.velocities = self.body.node_velocities()[self.chain]
+
+
+# The spreading and the placing in numba: in numpy (np.add.at above all, and the placing of every particle on each
+# rank) they cost half as much as the structure's step itself. Both keep numpy's order of operations
+# (psph.coupling.films: film_normals, Layout.place), so the bits are the same; a segment's unit normal is
+# (t_y, -t_x) of its direction t.
+
+@njit(cache=True)
+def _normal(points, s):
+    tx, ty = points[s + 1, 0] - points[s, 0], points[s + 1, 1] - points[s, 1]
+    length = math.sqrt(tx * tx + ty * ty)
+    return ty / length, -(tx / length)
+
+
+@njit(cache=True)
+def _spread(points, seg, frac, depth, start, end, force, forces, moments):
+    """CoupledStructure.spread into forces (nodes, 2) and moments (nodes,), zero on entry, in the particles'
+    order: first every particle's start-node share, then the end-node shares."""
+    m = np.empty(len(seg))
+    for i in range(len(seg)):
+        nx, ny = _normal(points, seg[i])
+        m[i] = depth[i] * nx * force[i, 1] - depth[i] * ny * force[i, 0]   # depth n x F
+    for i in range(len(seg)):
+        for d in range(2):
+            forces[start[i], d] += (1.0 - frac[i]) * force[i, d]
+    for i in range(len(seg)):
+        for d in range(2):
+            forces[end[i], d] += frac[i] * force[i, d]
+    for i in range(len(seg)):
+        moments[start[i]] += (1.0 - frac[i]) * m[i]
+    for i in range(len(seg)):
+        moments[end[i]] += frac[i] * m[i]
+
+
+@njit(cache=True)
+def _place(gid, first, points, velocities, seg, frac, depth, offset, pos, off, vel):
+    """The rows of particles first .. first + len(seg) - 1 (by gid): position on the mid-line `points` at their
+    segment, fraction and depth, mDBC offset along the segment's normal, velocity interpolated along it."""
+    for r in range(len(gid)):
+        k = gid[r] - first
+        if k < 0 or k >= len(seg):
+            continue
+        s, f = seg[k], frac[k]
+        nx, ny = _normal(points, s)
+        for d, n in ((0, nx), (1, ny)):
+            a = points[s, d]
+            pos[r, d] = a + f * (points[s + 1, d] - a) + depth[k] * n
+            off[r, d] = offset[k] * n
+            va = velocities[s, d]
+            vel[r, d] = va + f * (velocities[s + 1, d] - va)

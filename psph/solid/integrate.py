@@ -14,8 +14,10 @@ linear structure and alpha = 0, otherwise up to the trapezoidal rule's error on 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -62,6 +64,8 @@ class Newmark:
         self._k0 = k0 if a1 else None
         self._a0, self._a1 = a0, a1
         free = structure.free
+        self._free_dofs = np.flatnonzero(free)
+        self._undamped = np.zeros(n)   # the damping force without damping, read-only
         self._r_old = f_int + self._damping(self.v) - structure.external(t0)
         self.a[free] = -self._r_old[free] / structure.mass[free]
         self._reaction = (structure.mass * self.a + self._r_old)[structure.fixed]
@@ -70,6 +74,8 @@ class Newmark:
         self.iterations = 0
 
     def _damping(self, v):
+        if not (self._a0 or self._a1):
+            return self._undamped
         c = self._a0 * self.s.mass * v
         if self._a1:
             free = self.s.free
@@ -87,7 +93,7 @@ class Newmark:
             return self._solve_step(reuse=False)
 
     def _solve_step(self, reuse: bool) -> int:
-        s, dt, al, be, ga = self.s, self.dt, self.alpha, self.beta, self.gamma
+        s, dt, al, be = self.s, self.dt, self.alpha, self.beta
         free, m = s.free, s.mass
         t1 = self.t + dt
         u0, v0, a0 = self.u, self.v, self.a
@@ -97,32 +103,38 @@ class Newmark:
         scale = max(np.linalg.norm(f_ext[free]), np.linalg.norm(self._r_old[free]),
                     np.linalg.norm((m * a0)[free]), 1e-300)   # loads, internal or inertial forces
         norm_before = np.inf
+        res = np.empty(len(self._free_dofs))
         for it in range(1, self.newton.max_iterations + 1):
-            a = (u - u0 - dt * v0) / (be * dt * dt) - (0.5 / be - 1.0) * a0
-            v = v0 + dt * ((1 - ga) * a0 + ga * a)
+            a, v = self._kinematics(u)
             fresh = self._lu is None or not reuse
             f_int, k, energy = s.internal(u, want_tangent=fresh)
-            r_new = f_int + self._damping(v) - f_ext
-            res = (m * a + (1 + al) * r_new - al * self._r_old)[free]
-            if not np.all(np.isfinite(res)) or (reuse and np.linalg.norm(res) > norm_before):
+            r_new = np.empty_like(u)
+            finite = _balance(f_int, self._damping(v), f_ext, m, a, self._r_old, al, self._free_dofs, r_new, res)
+            norm = np.linalg.norm(res)
+            if not finite or (reuse and norm > norm_before):
                 break   # diverging (a kept tangent: let full Newton take the step)
-            norm_before = np.linalg.norm(res)
-            if norm_before <= self.newton.tolerance * scale and it > 1:
+            norm_before = norm
+            if norm <= self.newton.tolerance * scale and it > 1:
                 return self._accept(t1, u, v, a, r_new, energy, it)
             if fresh:
                 self._factorise(u.copy(), k)
             du = self._lu.solve(-res)
             u = u.copy()
-            u[free] += du
+            u[self._free_dofs] += du
             if np.max(np.abs(du)) <= self.newton.step_tolerance * s.size:
-                a = (u - u0 - dt * v0) / (be * dt * dt) - (0.5 / be - 1.0) * a0
-                v = v0 + dt * ((1 - ga) * a0 + ga * a)
+                a, v = self._kinematics(u)
                 f_int, _, energy = s.internal(u, want_tangent=False)
                 return self._accept(t1, u, v, a, f_int + self._damping(v) - f_ext, energy, it)
         raise SimulationDiverged(f"the structure's Newton iteration did not converge at t = {t1:.6g} s "
                                  f"(residual {np.linalg.norm(res):.3g} against force scale {scale:.3g}); "
                                  "likely cause: a time step too large for the deformation, or an unstable load; "
                                  "try a smaller solid_numerics.dt")
+
+    def _kinematics(self, u):
+        """Newmark's acceleration and velocity at the end of the step for its displacement u."""
+        a, v = np.empty_like(u), np.empty_like(u)
+        _kinematics(u, self.u, self.v, self.a, self.dt, self.beta, self.gamma, a, v)
+        return a, v
 
     def _jacobian(self, k, dt):
         """dR/du on the free dofs at step dt: (1 + alpha) (K + gamma / (beta dt) C) + M / (beta dt^2)."""
@@ -209,6 +221,32 @@ class Newmark:
                 and abs(self.dt / kept_dt - 1.0) <= KEPT_DT_CHANGE):
             u = np.array(state["tangent_u"], dtype=float)
             self._factorise(u, self.s.internal(u, want_tangent=True)[1], kept_dt)
+
+
+# the Newton iteration's vector work in numba: a few dozen numpy calls an iteration cost more than the structure's
+# elements (each kernel keeps the numpy expressions' order of operations, so the bits are theirs)
+@numba.njit(cache=True)
+def _kinematics(u, u0, v0, a0, dt, be, ga, a, v):
+    """a = (u - u0 - dt v0) / (beta dt^2) - (1 / (2 beta) - 1) a0, v = v0 + dt ((1 - gamma) a0 + gamma a)."""
+    c = be * dt * dt
+    c0 = 0.5 / be - 1.0
+    for i in range(u.shape[0]):
+        a[i] = (u[i] - u0[i] - dt * v0[i]) / c - c0 * a0[i]
+        v[i] = v0[i] + dt * ((1 - ga) * a0[i] + ga * a[i])
+
+
+@numba.njit(cache=True)
+def _balance(f_int, damping, f_ext, m, a, r_old, al, free_dofs, r_new, res):
+    """r_new = f_int + C v - f_ext, and res the HHT balance M a + (1 + alpha) r_new - alpha r_old on the free dofs;
+    returns whether res is finite."""
+    for i in range(f_int.shape[0]):
+        r_new[i] = f_int[i] + damping[i] - f_ext[i]
+    finite = True
+    for j in range(free_dofs.shape[0]):
+        i = free_dofs[j]
+        res[j] = m[i] * a[i] + (1 + al) * r_new[i] - al * r_old[i]
+        finite = finite and math.isfinite(res[j])
+    return finite
 
 
 def solve_static(structure, load_steps: int = 10, newton: NewtonSettings = NewtonSettings(), load_scale: float = 1.0):
