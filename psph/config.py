@@ -63,7 +63,7 @@ class Wall:
     one, standing free in the fluid); `disk` a filled disk (3D: a cylinder along z) the fluid may cover; `film` a
     surface far thinner than dp with fluid on both faces (psph.coupling.films)."""
     type: str = spec(choices=("box", "block", "disk", "film"), doc="box (tank around min..max), block, disk or "
-                                                                  "film (a thin plate along a polyline)")
+                                                                  "film (a thin plate: a polyline, 3D a polygon)")
     min: tuple = spec([], doc="box: inner lower corner; block: lower corner, m")
     max: tuple = spec([], doc="box: inner upper corner; block: upper corner, m")
     layers: int = spec(3, minimum=1, doc="particle layers of a box wall")
@@ -73,8 +73,9 @@ class Wall:
     centre: tuple = spec([], doc="disk: its centre, m (3D: the middle of the cylinder's axis, along z)")
     radius: float = spec(0.0, minimum=0.0, doc="disk: radius, m")
     length: float = spec(0.0, minimum=0.0, doc="3D disk: the cylinder's length along z, m")
-    points: tuple = spec([], items="point", doc="film: the polyline of its mid-surface, m; its +side is to the "
-                                                "right of the direction of travel")
+    points: tuple = spec([], items="point", doc="film: 2D, the polyline of its mid-surface, its +side to the right "
+                                                "of the direction of travel; 3D, the corners of a flat convex "
+                                                "polygon, its +side the one (p1 - p0) x (p2 - p0) points to; m")
     body: str = spec("", doc="the [[bodies]] name this wall belongs to: the fluid's force on it is reported "
                              "('' = none)")
     velocity: tuple = spec([], doc="constant wall velocity, m/s")
@@ -438,6 +439,10 @@ def _validate_wall_overlaps(case: Case) -> None:
         if count_wall_particles(case, w) == 0:
             raise CaseError(f"walls[{i}]", "makes no particles (every side open)", "close a side, or drop the wall")
         for j in range(i):
+            # a film's layers may go on into another wall (a plate's foot into the floor): the side labels keep
+            # the two apart, each face's fluid meeting the film's layers on one side and the wall's on the other
+            if w.type == "film" or case.walls[j].type == "film":
+                continue
             if _regions_meet(regions[i], regions[j], case.dim, 0.25 * case.numerics.dp):
                 raise CaseError(f"walls[{i}]", f"overlaps the particles of walls[{j}]: particles would sit on each "
                                                f"other", "make the walls' regions disjoint (a tank's shell lies "
@@ -496,11 +501,11 @@ def _validation_problem(case: Case) -> tuple[str, str] | None:
             return ("the Turek-Hron CFD reference is a 2D channel with one body (cylinder + flag) fed by an inlet at "
                     "mean speed 0.2 (CFD1), 1 (CFD2) or 2 m/s (CFD3)", "give one [[bodies]] table and an [[inlets]] "
                     "table with one of those speeds")
-    if v == "thin_plate" and not (case.dim == 2 and case.bodies and any(case.gravity)
-                                   and any(w.type == "film" for w in case.walls)):
-        return ("the thin-plate reference is a 2D film wall holding water under gravity, the fluid's force on it "
-                "reported by a body", "give a [[walls]] table with type = 'film' and body = NAME, a [[bodies]] "
-                "table NAME, and fluid.gravity")
+    downwards = case.gravity[1] < 0 and not any(g for a, g in enumerate(case.gravity) if a != 1)
+    if v == "thin_plate" and not (case.bodies and downwards and any(w.type == "film" for w in case.walls)):
+        return ("the thin-plate reference is a film wall holding water under gravity along -y, the fluid's force on "
+                "it reported by a body", "give a [[walls]] table with type = 'film' and body = NAME, a [[bodies]] "
+                "table NAME, and fluid.gravity along -y")
     if v == "elastic_plate" and not (case.structure is not None and case.structure.solid.clamped == "both"
                                       and any(case.gravity)):
         return ("the elastic-plate reference is a strip clamped at both ends under water and gravity",

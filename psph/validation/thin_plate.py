@@ -1,8 +1,9 @@
-"""A film between two water depths (the case thin-plate-hydrostatic): the force it holds, the pressure on each
-face, and whether any particle went through it.
+"""A film between two water depths (the cases thin-plate-hydrostatic and its 3D twin, periodic across the width):
+the force it holds, the pressure on each face, and whether any particle went through it.
 
 With water H1 deep on the film's -side and H2 on its +side (the tops of the fluid blocks' lattices), the
-horizontal force per metre of width is rho g (H1^2 - H2^2) / 2 towards +x for a film along +y, and each face's
+horizontal force per metre of width is rho g (H1^2 - H2^2) / 2 towards +x for a film along +y (in 3D, times the
+film's width along z), and each face's
 pressure is rho g (H - y) in its own water. The film's first layer of wall particles on each face carries the
 pressure its mDBC ghost node extrapolates from that face's fluid: compared below the surface's kernel
 truncation (y < H - 2h), as an rms error relative to rho g H.
@@ -29,6 +30,8 @@ class ThinPlateObserver(BodyLoadObserver):
         pts = film_points(self.wall)
         self.x_film = float(pts[0, 0])
         self.g = float(np.linalg.norm(case.gravity))
+        # the force is per metre of width in 2D; a 3D film (its normal along x) holds it over its width along z
+        self.width = float(np.ptp(pts[:, 2])) if case.dim == 3 else 1.0
         self.films = Films(case)
         self.films.reach = np.inf   # a side for every particle: the nearest film point's
         dp = case.numerics.dp
@@ -41,6 +44,7 @@ class ThinPlateObserver(BodyLoadObserver):
             self.blocks.append((self._side(centre[None, :])[0], float(hi[1]), first, first + count))
             first += count
         self.depth = {side: depth for side, depth, _, _ in self.blocks}
+        self.floor = float(_lattice_box(case.fluid.blocks, dp)[0][1])   # the film's layers below it are in the floor
 
     def _side(self, pos):
         side = np.zeros(len(pos))
@@ -48,9 +52,10 @@ class ThinPlateObserver(BodyLoadObserver):
         return side
 
     def reference_force(self) -> float:
-        """rho g (H_-^2 - H_+^2) / 2: the -side's water pushes towards +x (a film along +y)."""
+        """rho g (H_-^2 - H_+^2) / 2 per metre of width (times the width in 3D): the -side's water pushes towards +x
+        (a film along +y)."""
         rho = self.case.fluid.rho0
-        return 0.5 * rho * self.g * (self.depth.get(-1.0, 0.0) ** 2 - self.depth.get(1.0, 0.0) ** 2)
+        return 0.5 * rho * self.g * (self.depth.get(-1.0, 0.0) ** 2 - self.depth.get(1.0, 0.0) ** 2) * self.width
 
     def metrics(self, t, fields):
         out = {"particles_crossed": float(self._crossed(fields))}
@@ -83,7 +88,8 @@ class ThinPlateObserver(BodyLoadObserver):
             return None
         x, y = fields["pos"][:, 0], fields["pos"][:, 1]
         first = ((fields["kind"] == Kind.WALL) & (fields.get("side", np.zeros(len(x))) == side)
-                 & (np.abs(np.abs(x - self.x_film) - 0.5 * dp) < 1e-6 * dp) & (y < depth - 2 * case.h))
+                 & (np.abs(np.abs(x - self.x_film) - 0.5 * dp) < 1e-6 * dp) & (y > self.floor)
+                 & (y < depth - 2 * case.h))
         num = case.numerics
         p = _tait_pressure(fields["rho"][first], case.fluid.rho0, num.sound_speed, num.gamma)
         return y[first], p, case.fluid.rho0 * self.g * (depth - y[first])
@@ -100,7 +106,7 @@ class ThinPlateObserver(BodyLoadObserver):
         times, fx, _ = self.history()
         if len(times):
             ends = np.array([times[0], times[-1]])
-            panels.append(Panel("force on the film", "t (s)", "fx (N/m)", (
+            panels.append(Panel("force on the film", "t (s)", "fx (N/m)" if self.case.dim == 2 else "fx (N)", (
                 Curve("psph", times, fx),
                 Curve("rho g (H1^2 - H2^2) / 2", ends, np.full(2, self.reference_force()), reference=True))))
         curves = []

@@ -1,8 +1,9 @@
 """A film is the same bits on 1 and 2 ranks with the slab face running through its wall layers: the side labels
 travel in the halos, so a ghost of the other rank is masked as it would be on one rank.
 
-thin-plate-hydrostatic at dp = 0.02, cut along x (the film at x = 0.4 in a domain -0.1..0.9: the balanced cut
-was measured at x = 0.341, among the film's +face wall layers at x = 0.33..0.39). Runs are `psph` in
+thin-plate-hydrostatic and its 3D twin (periodic across z) at dp = 0.02, cut along x (the film at x = 0.4 in a
+domain -0.1..0.9: the balanced cut was measured at x = 0.341 in 2D, among the film's +face wall layers at
+x = 0.33..0.39). Runs are `psph` in
 subprocesses (`mpiexec -n 2` for two ranks) with a timeout, as in test_ranks.py; about 10 s each on one thread.
 """
 
@@ -41,19 +42,21 @@ def assert_same(a: dict, b: dict, what: str):
         assert np.array_equal(a[k], b[k]), f"{what}: field {k} differs between rank counts"
 
 
-def test_thin_plate_agrees_on_one_and_two_ranks(tmp_path):
+@pytest.mark.parametrize("case, steps, layers", [("thin-plate-hydrostatic", STEPS, LAYERS),
+                                                  ("thin-plate-hydrostatic-3d", 100, 5)])
+def test_thin_plate_agrees_on_one_and_two_ranks(tmp_path, case, steps, layers):
     for n in (1, 2):
-        r = psph(n, "thin-plate-hydrostatic", "--dp", DP, "--steps", STEPS, "--out", tmp_path / f"n{n}",
+        r = psph(n, case, "--dp", DP, "--steps", steps, "--out", tmp_path / f"n{n}",
                  "--set", "domain.slab_axis=0", "--set", "run.vtu=false", "--set", "run.pictures=false")
         assert r.returncode == 0, r.stderr
     one, two = tmp_path / "n1", tmp_path / "n2"
     cuts = re.findall(r"bounds \[(.*)\]", (two / "log.txt").read_text())
     assert cuts, "no slab bounds in the 2-rank log"
     # the first cut lies among the film's wall layers (within `layers` spacings of it)
-    assert abs(float(cuts[0]) - X_FILM) < LAYERS * DP, cuts[0]
+    assert abs(float(cuts[0]) - X_FILM) < layers * DP, cuts[0]
 
     state1, state2 = fields(one / "checkpoint.h5", "state"), fields(two / "checkpoint.h5", "state")
-    assert state1["step"] == STEPS
+    assert state1["step"] == steps
     assert "side" in state1
     assert set(np.unique(state1["side"])) == {-1.0, 0.0, 1.0}
     assert len(np.unique(state2["id"])) == len(state1["id"])   # migration lost or doubled nobody

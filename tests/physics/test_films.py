@@ -32,7 +32,7 @@ from psph.particles import ParticleSet
 from test_body_forces import decomposition, disordered
 
 THIN_PLATE = builtin_cases()["thin-plate-hydrostatic"].read_text()
-FILM_LINE = "points = [[0.4, 0.0], [0.4, 0.6]]   # upwards: its +side (the normal's) is the right"
+FILM_LINE = "points = [[0.4, -0.1], [0.4, 0.6]]  # upwards: its +side (the normal's) is the right; on into the floor"
 BENT = [[0.4, 0.0], [0.4, 0.3], [0.55, 0.45], [0.7, 0.47]]   # segments 0.3, 0.212, 0.151 m: none a whole dp count
 
 
@@ -84,9 +84,8 @@ def test_film_particles_are_two_faces_of_layers_mirrored_across_the_film(points,
     assert film_particle_count(case, wall) == count_wall_particles(case, wall) == len(pos)
     ps = build_particles(case)
     assert count_particles(case) == len(ps)
-    film_rows = (ps["kind"] == Kind.WALL) & (ps["side"] != 0.0)
-    assert film_rows.sum() == len(pos)
-    np.testing.assert_array_equal(ps["pos"][film_rows], pos)   # the box wall's particles carry no label
+    film_rows = slice(len(ps) - len(pos), None)   # the last wall of the case, built last
+    np.testing.assert_array_equal(ps["pos"][film_rows], pos)
     np.testing.assert_array_equal(ps["offset"][film_rows], off)
     np.testing.assert_array_equal(ps["side"][film_rows], side)
 
@@ -122,6 +121,22 @@ def test_film_particles_are_two_faces_of_layers_mirrored_across_the_film(points,
     assert len(np.unique(np.round(pos / (1e-6 * dp)), axis=0)) == len(pos)
 
 
+def test_the_film_cuts_the_floor_under_its_foot_in_two():
+    """The tank's own wall particles within reach of the film take the side of the film's plane, +-1 (not +-1.5,
+    though past the film's end): each half of the floor serves its own face's water; farther ones stay 0."""
+    case = thin_plate()
+    ps = build_particles(case)
+    reach = Films(case).reach
+    box = np.flatnonzero(ps["kind"] == Kind.WALL)[:count_wall_particles(case, case.walls[0])]
+    x, side = ps["pos"][box, 0], ps["side"][box]
+    near = np.abs(x - 0.4) < reach - case.numerics.dp
+    far = np.abs(x - 0.4) > reach + case.numerics.dp
+    assert near.sum() > 40 and far.sum() > 100
+    np.testing.assert_array_equal(side[near], np.sign(x[near] - 0.4))
+    assert not side[far].any()
+    assert set(np.unique(side)) == {-1.0, 0.0, 1.0}
+
+
 def test_a_second_film_labels_its_walls_two():
     case = thin_plate(extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.7, 0.6], [0.7, 0.1]]\n')
     films = [w for w in case.walls if w.type == "film"]
@@ -149,7 +164,7 @@ def test_labels_follow_the_nearest_film_point():
         (0.4 + 1.01 * reach, 0.3): 0.0, (0.4 - 1.01 * reach, 0.3): 0.0,   # out of reach
         (0.42, 0.599): 1.0, (0.42, 0.601): 1.5, (0.38, 0.65): -1.5,  # below and beyond the open top end
         (0.4, 0.65): 1.5,                                          # straight above it: on the line, the normal's side
-        (0.42, -0.001): 1.5,                                       # below the open bottom end
+        (0.42, -0.101): 1.5,                                       # below the open bottom end, in the floor
         (0.4, 0.3): 1.0,                                           # on the film: the normal's side
         (0.69, 0.3): 2.0, (0.71, 0.3): -2.0,                       # film 2: its normal is -x
         (0.72, 0.101): -2.0, (0.72, 0.099): -2.5,                  # its open end at the bottom
@@ -181,23 +196,31 @@ def test_update_counts_particles_through_a_film():
 
 
 # ---- masking equals removal ------------------------------------------------------------------------------------
-def two_waters(points="[[0.4, 0.0], [0.4, 0.6]]", viscosity="laminar", no_slip=True, body=False):
-    """A film between two jittered blocks of water moving against each other, no other wall."""
-    owner = 'body = "plate"\n[[bodies]]\nname = "plate"\nmoment_centre = [0.4, 0.0]' if body else ""
+FULL_FILM = {2: "[[0.4, 0.0], [0.4, 0.6]]",   # across the whole of both waters
+             3: "[[0.4, 0.0, -0.1], [0.4, 0.6, -0.1], [0.4, 0.6, 0.2], [0.4, 0.0, 0.2]]"}
+
+
+def two_waters(points=None, viscosity="laminar", no_slip=True, body=False, dim=2):
+    """A film (default FULL_FILM) between two jittered blocks of water moving against each other, no other wall; in
+    3D the blocks are 0.1 m (5 spacings) deep along z."""
+    def vec(*xyz):
+        return str(list(xyz[:dim]))
+    owner = f'body = "plate"\n[[bodies]]\nname = "plate"\nmoment_centre = {vec(0.4, 0.0, 0.05)}' if body else ""
+    points = points or FULL_FILM[dim]
     text = f"""
 [case]
 name = "two-waters"
-dim = 2
+dim = {dim}
 [domain]
-min = [-0.3, -0.3]
-max = [1.1, 0.9]
+min = {vec(-0.3, -0.3, -0.3)}
+max = {vec(1.1, 0.9, 0.4)}
 [fluid]
 rho0 = 1000.0
 nu = 1e-2
-gravity = [0.0, -9.81]
+gravity = {vec(0.0, -9.81, 0.0)}
 jitter = 0.2
-blocks = [{{min = [0.0, 0.1], max = [0.4, 0.5], velocity = [0.3, -0.2]}},
-          {{min = [0.4, 0.1], max = [0.8, 0.5], velocity = [-0.4, 0.1]}}]
+blocks = [{{min = {vec(0.0, 0.1, 0.0)}, max = {vec(0.4, 0.5, 0.1)}, velocity = {vec(0.3, -0.2, 0.1)}}},
+          {{min = {vec(0.4, 0.1, 0.0)}, max = {vec(0.8, 0.5, 0.1)}, velocity = {vec(-0.4, 0.1, -0.2)}}}]
 [[walls]]
 type = "film"
 points = {points}
@@ -222,10 +245,11 @@ def by_gid(ps, mask):
     return rows[np.argsort(ps["gid"][rows])]
 
 
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("face", [-1.0, 1.0])
-def test_a_face_feels_nothing_of_the_other(face):
+def test_a_face_feels_nothing_of_the_other(face, dim):
     """The fluid on `face` gets the same bits with the other face's fluid and walls there as without them."""
-    case = two_waters()
+    case = two_waters(dim=dim)
     full = disordered(case)
     kind, x = full["kind"], full["pos"][:, 0]
     mine = lambda ps: (ps["kind"] == Kind.FLUID) & (np.sign(ps["pos"][:, 0] - 0.4) == face)
@@ -242,7 +266,7 @@ def test_a_face_feels_nothing_of_the_other(face):
     c = FluidRHS(case, decomposition(case)).evaluate(unmasked)
     ra, rb, rc = by_gid(full, mine(full)), by_gid(part, mine(part)), by_gid(unmasked, mine(unmasked))
     np.testing.assert_array_equal(full["gid"][ra], part["gid"][rb])
-    assert len(ra) == 400
+    assert len(ra) == 400 * (5 if dim == 3 else 1)
     np.testing.assert_array_equal(a.acc[ra], b.acc[rb])
     np.testing.assert_array_equal(a.drho[ra], b.drho[rb])
     # the walls serving this face: the same densities from their ghost nodes (mDBC), and no-slip velocities
@@ -255,13 +279,20 @@ def test_a_face_feels_nothing_of_the_other(face):
 
 
 # ---- conservation ----------------------------------------------------------------------------------------------
+ENDING_FILMS = {
+    "straight": "[[0.4, 0.0], [0.4, 0.3]]",
+    "bent": "[[0.4, 0.0], [0.4, 0.2], [0.5, 0.3]]",
+    # tilted, and ending along z inside the water too (z = 0.05 < 0.1): the fluid goes round two edges and a corner
+    "3d-tilted": "[[0.4, 0.0, -0.1], [0.5, 0.3, -0.1], [0.5, 0.3, 0.05], [0.4, 0.0, 0.05]]",
+}
+
+
 @pytest.mark.parametrize("viscosity, no_slip", [("laminar", True), ("artificial", False)])
-@pytest.mark.parametrize("points", ["[[0.4, 0.0], [0.4, 0.3]]", "[[0.4, 0.0], [0.4, 0.2], [0.5, 0.3]]"],
-                         ids=["straight", "bent"])
+@pytest.mark.parametrize("points", ENDING_FILMS)
 def test_fluid_and_film_exchange_equal_and_opposite_momentum(points, viscosity, no_slip):
     """The film (the only wall) is the body 'plate'; it ends inside the water (y = 0.3 < 0.5), so fluid past its
     open end, labelled +-1.5, meets the fluid of both faces and its own side's walls."""
-    case = two_waters(points, viscosity, no_slip, body=True)
+    case = two_waters(ENDING_FILMS[points], viscosity, no_slip, body=True, dim=3 if points.startswith("3d") else 2)
     ps = disordered(case)
     rates = FluidRHS(case, decomposition(case)).evaluate(ps)
     fluid = ps["kind"] == Kind.FLUID
@@ -327,10 +358,22 @@ boundary = "mdbc"
 t_end = 1.0
 """
 BAD = {
-    "film-in-3d": (FILM_3D, ["walls[0]:", "2D polyline"]),
+    "3d-two-points": (FILM_3D, ["walls[0].points", "a 3D film needs at least 3 points, got 2"]),
+    "3d-not-flat": (FILM_3D.replace("[[0.4, 0.0, 0.1], [0.4, 0.6, 0.1]]",
+                                    "[[0.4, 0.0, 0.0], [0.4, 0.6, 0.0], [0.4, 0.6, 0.2], [0.45, 0.0, 0.2]]"),
+                    ["walls[0].points", "corner 3 lies 0.0", "off the plane", "flat convex polygon"]),
+    "3d-not-convex": (FILM_3D.replace("[[0.4, 0.0, 0.1], [0.4, 0.6, 0.1]]",
+                                      "[[0.4, 0.0, 0.0], [0.4, 0.6, 0.2], [0.4, 0.6, 0.0], [0.4, 0.0, 0.2]]"),
+                      ["walls[0].points", "not go round a convex polygon"]),
+    "3d-on-a-line": (FILM_3D.replace("[[0.4, 0.0, 0.1], [0.4, 0.6, 0.1]]",
+                                     "[[0.4, 0.0, 0.0], [0.4, 0.3, 0.0], [0.4, 0.6, 0.0]]"),
+                     ["walls[0].points", "first three corners lie on a line"]),
+    "3d-short-side": (FILM_3D.replace("[[0.4, 0.0, 0.1], [0.4, 0.6, 0.1]]",
+                                      "[[0.4, 0.0, 0.0], [0.4, 0.6, 0.0], [0.4, 0.6, 0.01]]"),
+                      ["walls[0].points", "side 1 is 0.01 m long, shorter than dp"]),
     "one-point": (THIN_PLATE.replace(FILM_LINE, "points = [[0.4, 0.0]]"),
-                  ["walls[1].points", "at least two points, got 1"]),
-    "no-points": (THIN_PLATE.replace(FILM_LINE, ""), ["walls[1].points", "at least two points, got 0"]),
+                  ["walls[1].points", "at least 2 points, got 1"]),
+    "no-points": (THIN_PLATE.replace(FILM_LINE, ""), ["walls[1].points", "at least 2 points, got 0"]),
     "segment-shorter-than-dp": (THIN_PLATE.replace(FILM_LINE, "points = [[0.4, 0.0], [0.4, 0.005], [0.4, 0.6]]"),
                                 ["walls[1].points", "segment 0 is 0.005 m long, shorter than dp"]),
     "point-of-3-numbers": (THIN_PLATE.replace(FILM_LINE, "points = [[0.4, 0.0], [0.4, 0.6, 0.0]]"),
