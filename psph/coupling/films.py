@@ -179,22 +179,19 @@ class Films:
         """The moving film's current polyline."""
         self.facets.move_last(points)
 
-    def labels(self, pos: np.ndarray, fluid: np.ndarray, side: np.ndarray) -> None:
+    def labels(self, pos: np.ndarray, fluid: np.ndarray, side: np.ndarray) -> int:
         """side[fluid] from the positions (in place); other rows are left as they are. A position a step took past a
-        periodic boundary is taken wrapped (the step wraps it after the relabelling)."""
+        periodic boundary is taken wrapped (the step wraps it after the relabelling). Returns how many labels went
+        from a face to the other (not from or to beyond an edge, where the faces meet)."""
         if self.period:
             pos = pos.copy()
             for a, lo, length in self.period:
                 pos[:, a] = lo + np.mod(pos[:, a] - lo, length)
-        self.facets.labels(pos, fluid, self.reach, side)
+        return self.facets.labels(pos, fluid, self.reach, side)
 
     def update(self, ps) -> None:
         """Relabel the owned fluid particles after a step, counting those whose label went to the other face."""
-        side = ps["side"]
-        before = side.copy()
-        self.labels(ps["pos"], ps["kind"] == Kind.FLUID, side)
-        within = (before != 0.0) & (np.abs(before) % 1.0 == 0.0)   # not beyond an edge, where sides meet
-        self.side_flips += int(np.count_nonzero(within & (side == -before)))
+        self.side_flips += self.labels(ps["pos"], ps["kind"] == Kind.FLUID, ps["side"])
 
 
 def initial_sides(case, pos: np.ndarray, kind: np.ndarray, wall_side: np.ndarray, moving=None) -> np.ndarray:

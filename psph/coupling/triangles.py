@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from psph.coupling.polylines import flipped
+
 # the closest-point regions of a triangle (a, b, c): its face, an edge, a corner
 FACE, EDGE_AB, EDGE_BC, EDGE_CA, CORNER_A, CORNER_B, CORNER_C = range(7)
 PLANAR_TOLERANCE = 1e-6   # of the polygon's size: corners farther from its plane are refused
@@ -193,7 +195,8 @@ def _triangle_sides(pos, fluid, corners, normals, edge_open, corner_open, tri_fi
     """side[i] for the particles with fluid[i]: the label of the nearest film point within reach (0 where there is
     none), +-(f + 1.5) where that point is on film f's open boundary. Film f's triangles are film_tris[f, 0] ..
     film_tris[f, 1] - 1 (corners (m, 3, 3)), and only particles inside its box film_box[f] (lo xyz, hi xyz) look at
-    them."""
+    them. Returns how many labels went from one face to the other."""
+    flips = 0
     for i in range(pos.shape[0]):
         if not fluid[i]:
             continue
@@ -213,7 +216,9 @@ def _triangle_sides(pos, fluid, corners, normals, edge_open, corner_open, tri_fi
                     up = (px - corners[t, 0, 0]) * normals[t, 0] + (py - corners[t, 0, 1]) * normals[t, 1] \
                         + (pz - corners[t, 0, 2]) * normals[t, 2]
                     label = film if up >= 0.0 else -film
+        flips += flipped(side[i], label)
         side[i] = label
+    return flips
 
 
 class TriangleFilms:
@@ -235,8 +240,8 @@ class TriangleFilms:
         counts = np.cumsum([0] + [len(t) for _, t in meshes])
         self.film_tris = np.column_stack([counts[:-1], counts[1:]]).astype(np.int64)
 
-    def labels(self, pos, fluid, reach: float, side) -> None:
-        _triangle_sides(pos, fluid, self.corners, self.normals, self.edge_open, self.corner_open, self.tri_film,
+    def labels(self, pos, fluid, reach: float, side) -> int:
+        return _triangle_sides(pos, fluid, self.corners, self.normals, self.edge_open, self.corner_open, self.tri_film,
                         self.film_tris, self._boxes(reach), reach, side)
 
     def _boxes(self, reach: float) -> np.ndarray:

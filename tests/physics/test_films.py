@@ -179,6 +179,31 @@ def test_labels_follow_the_nearest_film_point():
     assert side[-1] == 7.0
 
 
+def test_the_search_by_blocks_finds_what_a_search_of_every_segment_finds():
+    """psph.coupling.polylines passes over blocks of BLOCK segments no nearer than the nearest point so far: the
+    labels of 20,000 random points near two films (a zigzag of 37 segments, not a whole number of blocks, and a
+    straight one) are those of the same kernel with every block's box infinite (nothing passed over)."""
+    from psph.coupling.polylines import BLOCK, _polyline_sides
+
+    x = np.linspace(0.1, 0.7, 38)
+    zigzag = str(np.column_stack([x, 0.3 + 0.02 * (-1.0) ** np.arange(38)]).tolist())
+    case = thin_plate(zigzag, extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.75, 0.6], [0.75, 0.1]]\n')
+    films = Films(case).facets
+    assert len(films.seg_a) == 38 and 37 % BLOCK
+    pos = np.random.default_rng(5).uniform([0.0, 0.0], [0.8, 0.7], (20000, 2))
+    fluid = np.ones(len(pos), np.bool_)
+    reach = Films(case).reach
+    boxes, blocks = films._boxes(reach)
+    fast, full = np.zeros(len(pos)), np.zeros(len(pos))
+    _polyline_sides(pos, fluid, films.seg_a, films.seg_n, films.seg_len, films.seg_film, films.open_start,
+                    films.open_end, films.film_segs, boxes, films.block0, blocks, reach, fast)
+    everything = np.tile([-np.inf, -np.inf, np.inf, np.inf], (len(blocks), 1))
+    _polyline_sides(pos, fluid, films.seg_a, films.seg_n, films.seg_len, films.seg_film, films.open_start,
+                    films.open_end, films.film_segs, boxes, films.block0, everything, reach, full)
+    np.testing.assert_array_equal(fast, full)
+    assert set(np.unique(fast)) == {-2.5, -2.0, -1.5, -1.0, 0.0, 1.0, 1.5, 2.0, 2.5}
+
+
 def test_update_counts_particles_through_a_film():
     case = thin_plate()
     films = Films(case)
