@@ -2,12 +2,13 @@
 
 The structure (a psph.solid Body: today a strip's beam model) is a film with a thickness (psph.coupling.films): its
 mid-line is the beam's chain of nodes, each wetted face carries layers of mDBC wall particles placed by their
-segment, fraction along it and depth, so that they follow the deformed mid-line; their velocity is the mid-line's
-there (the section's rotation rate is left out). The fluid's force on each of them is summed on the rank that owns
-the particle, and the structure's owner rank (rank 0) gathers them in global-id order, spreads each to its
-segment's two nodes by the segment's linear shape functions, with the moment of its offset from the mid-line to
-the nodes' rotations (force and moment are kept), advances the structure by the fluid's step and broadcasts the
-new node positions and velocities, or the structure's failure, which every rank then raises.
+segment, fraction along it and depth, so that they follow the deformed mid-line; their velocity is that of their
+place (the mid-line's there, and the turning of the segment's normal at their depth). The fluid's force on each
+of them is summed on the rank that owns the particle, and the structure's owner rank (rank 0) gathers them in
+global-id order, spreads each to its segment's two nodes by the segment's linear shape functions, with the moment
+of its offset from the mid-line to the nodes' rotations (force and moment are kept), advances the structure by the
+fluid's step and broadcasts the new node positions and velocities, or the structure's failure, which every rank
+then raises.
 
 In the symplectic step the structure advances once, from t to t + dt, under the fluid's force at t + dt/2 (the
 force whose pair terms move the fluid over the step): the impulse it receives, F dt, is the one the fluid gives
@@ -209,16 +210,22 @@ def _spread(points, seg, frac, depth, start, end, force, forces, moments):
 @njit(cache=True)
 def _place(gid, first, points, velocities, seg, frac, depth, offset, pos, off, vel):
     """The rows of particles first .. first + len(seg) - 1 (by gid): position on the mid-line `points` at their
-    segment, fraction and depth, mDBC offset along the segment's normal, velocity interpolated along it."""
+    segment, fraction and depth, mDBC offset along the segment's normal, and the velocity of that point: the
+    mid-line's, interpolated along the segment, plus depth dn/dt, the normal turning with the segment's chord at
+    omega = (t x dt/dt) / |t|^2 (dn/dt = omega t / |t|), so that the velocity is the time derivative of the
+    position."""
     for r in range(len(gid)):
         k = gid[r] - first
         if k < 0 or k >= len(seg):
             continue
         s, f = seg[k], frac[k]
         nx, ny = _normal(points, s)
-        for d, n in ((0, nx), (1, ny)):
+        tx, ty = points[s + 1, 0] - points[s, 0], points[s + 1, 1] - points[s, 1]
+        dvx, dvy = velocities[s + 1, 0] - velocities[s, 0], velocities[s + 1, 1] - velocities[s, 1]
+        turn = depth[k] * (tx * dvy - ty * dvx) / (tx * tx + ty * ty)   # depth omega
+        for d, n, dn in ((0, nx, -ny), (1, ny, nx)):
             a = points[s, d]
             pos[r, d] = a + f * (points[s + 1, d] - a) + depth[k] * n
             off[r, d] = offset[k] * n
             va = velocities[s, d]
-            vel[r, d] = va + f * (velocities[s + 1, d] - va)
+            vel[r, d] = va + f * (velocities[s + 1, d] - va) + turn * dn

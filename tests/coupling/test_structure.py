@@ -156,6 +156,40 @@ def test_a_rigid_motion_of_the_mid_line_carries_the_particles_and_turns_their_of
 
 
 @pytest.mark.parametrize("name", CASES)
+def test_the_particles_velocity_is_the_rate_of_their_position(name):
+    """A spinning mid-line (nodes v = V + omega x (x - c)) moves its particles as a rigid body, v = V + omega x
+    (x_p - c), to round-off, the layers off the mid-line included; and for any node velocities the particles'
+    velocity is the central difference of their placed positions (to its O(delta^2): measured 6.6e-4, 6.6e-6, 6.6e-8
+    m/s at delta = 1e-5, 1e-6, 1e-7 s for the gate's 2 mm segments turning at up to some 500 rad/s under random
+    node speeds of 0.5 m/s; asserted 1e-6 of the speeds at 1e-7 s)."""
+    case = case_of(*CASES[name])
+    st = coupled(case)
+    ps = shuffled_copy(build_particles(case))
+    rows, _ = structure_rows(ps, st)
+    centre, speed, omega = np.array([0.3, 0.1]), np.array([0.3, -0.2]), 2.5
+    arm = st.points - centre
+    st.velocities = speed + omega * np.column_stack([-arm[:, 1], arm[:, 0]])
+    st.place(ps)
+    arm_p = ps["pos"][rows] - centre
+    np.testing.assert_allclose(ps["vel"][rows], speed + omega * np.column_stack([-arm_p[:, 1], arm_p[:, 0]]),
+                               rtol=0, atol=1e-12)
+    assert np.abs(ps["pos"][rows] - st.points.mean(axis=0)).max() > 2 * case.numerics.dp   # off the mid-line too
+
+    rng = np.random.default_rng(2)
+    rest, nodal_v = st.points.copy(), rng.normal(0.0, 0.5, st.points.shape)
+    delta = 1e-7
+    placed = []
+    for sign in (1.0, -1.0):
+        st.points, st.velocities = rest + sign * delta * nodal_v, nodal_v
+        st.place(ps)
+        placed.append(ps["pos"][rows].copy())
+    st.points = rest
+    st.place(ps)
+    rate = (placed[0] - placed[1]) / (2 * delta)
+    np.testing.assert_allclose(ps["vel"][rows], rate, rtol=0, atol=1e-6 * np.abs(nodal_v).max())
+
+
+@pytest.mark.parametrize("name", CASES)
 def test_a_bent_mid_line_puts_each_particle_on_its_segment_with_the_deformed_normal(name):
     case = case_of(*CASES[name])
     st = coupled(case)
@@ -183,7 +217,10 @@ def test_a_bent_mid_line_puts_each_particle_on_its_segment_with_the_deformed_nor
     np.testing.assert_allclose(pos, mid + depth[:, None] * n, rtol=0, atol=1e-14)
     np.testing.assert_allclose(off, (face * mirror)[:, None] * n, rtol=0, atol=1e-14)
     va, vb = st.velocities[seg], st.velocities[seg + 1]
-    np.testing.assert_allclose(vel, va + frac[:, None] * (vb - va), rtol=0, atol=1e-15)
+    chord, dv = b - a, vb - va
+    omega = (chord[:, 0] * dv[:, 1] - chord[:, 1] * dv[:, 0]) / (chord ** 2).sum(axis=1)   # the chord's turning
+    np.testing.assert_allclose(vel, va + frac[:, None] * (vb - va) + (depth * omega)[:, None] * t, rtol=0,
+                               atol=1e-14)
     # the same, seen geometrically: the foot of the particle on its segment is its mid-line point, at |depth|
     u = np.einsum("pd,pd->p", pos - a, t) / np.linalg.norm(b - a, axis=1)
     np.testing.assert_allclose(u, frac, rtol=0, atol=1e-12)
