@@ -621,6 +621,10 @@ def _validate(case: Case) -> None:
                                               f"beyond the domain", f"move domain.{'min' if sign < 0 else 'max'} "
                                               f"along {'xyz'[a]} to {inner + sign * (thick + num.dp):.4g} or beyond")
     _validate_wall_overlaps(case)
+    if any(w.type == "film" for w in case.walls):
+        from psph.coupling.films import check_films_apart
+
+        check_films_apart(case)
     validate_zones(case)
     _validate_wall_travel(case)
     _validate_periodic_lattice(case)

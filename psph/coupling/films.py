@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from psph.coupling.polylines import Layout, PolylineFilms, film_normals, lay_out
-from psph.coupling.triangles import TriangleFilms, fan, lay_out_flat, polygon_problem
+from psph.coupling.triangles import TriangleFilms, closest_on_triangle, fan, lay_out_flat, polygon_problem
 from psph.errors import CaseError
 from psph.kinds import Kind
 from psph.schema import check_vector
@@ -125,6 +125,77 @@ def validate_film(case, path: str, w) -> None:
     if w.moving or w.sliding:
         raise CaseError(path, "a film wall stands still (a moving film is a coupled structure)",
                         "remove velocity, amplitude, surface_velocity and surface_rotation")
+
+
+def check_films_apart(case) -> None:
+    """One label per particle: water within reach of two films takes the nearer one's side, and would still meet
+    the farther one's walls on its side (laid up to their depth beyond it) within a support. Two film walls must
+    be at least 2 (their walls' depth + 2h) apart, and a polyline must not cross itself."""
+    films = film_walls(case)
+    for f, w in films:
+        if case.dim == 2:
+            k = _self_crossing(film_points(w))
+            if k is not None:
+                raise CaseError(f"{_path(case, w)}.points", f"the polyline crosses itself (segments {k[0]} and "
+                                                            f"{k[1]})", "give a polyline that does not")
+    for f, w in films:
+        for g, other in films[:f]:
+            apart = 2.0 * (max(film_layers(case, w), film_layers(case, other)) * case.numerics.dp + 2.0 * case.h)
+            gap = min(_distance_to(case, w, other), _distance_to(case, other, w))
+            if gap < apart:
+                raise CaseError(_path(case, w), f"is a film {gap:.3g} m from the film {_path(case, other)}, closer than "
+                                                f"{apart:.3g} m (twice its walls' depth and a kernel support): water "
+                                                "between them would feel the farther one's walls",
+                                "move the films apart, or refine numerics.dp")
+
+
+def _path(case, w) -> str:
+    return f"walls[{next(i for i, x in enumerate(case.walls) if x is w)}]"
+
+
+def _stations(case, w) -> np.ndarray:
+    """Points on a film's mid-surface about dp apart: its wall particles' feet."""
+    layout = _film_placed(case, w)[0]
+    if case.dim == 2:
+        pts = film_points(w)
+        return pts[layout.seg] + layout.frac[:, None] * (pts[layout.seg + 1] - pts[layout.seg])
+    nodes, triangles = film_mesh(w)
+    return np.einsum("nk,nkd->nd", layout.bary, nodes[triangles[layout.tri]])
+
+
+def _distance_to(case, w, other) -> float:
+    """The distance from film w's stations to film `other` (within dp/2 of the films' distance)."""
+    x = _stations(case, w)
+    if case.dim == 2:
+        pts = film_points(other)
+        a, t = pts[:-1], np.diff(pts, axis=0)
+        u = np.clip(np.einsum("psd,sd->ps", x[:, None, :] - a[None], t) / (t ** 2).sum(axis=1), 0.0, 1.0)
+        return float(np.linalg.norm(x[:, None, :] - (a[None] + u[..., None] * t[None]), axis=2).min())
+    nodes, triangles = film_mesh(other)
+    best = np.inf
+    for p in x:
+        for tri in nodes[triangles]:
+            q = np.array(closest_on_triangle(p[0], p[1], p[2], tri[0], tri[1], tri[2])[:3])
+            best = min(best, float(np.linalg.norm(p - q)))
+    return best
+
+
+def _self_crossing(points: np.ndarray):
+    """(i, j) of the first two segments of the polyline that are not neighbours and meet, or None."""
+    def side(o, a, b):
+        return np.sign((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    for i in range(len(points) - 1):
+        for j in range(i + 2, len(points) - 1):
+            p, q, r, t = points[i], points[i + 1], points[j], points[j + 1]
+            turns = side(p, q, r), side(p, q, t), side(r, t, p), side(r, t, q)
+            if not any(turns):   # on one line: they meet if their extents overlap
+                meet = np.all(np.maximum(p, q) >= np.minimum(r, t)) and np.all(np.maximum(r, t) >= np.minimum(p, q))
+            else:
+                meet = turns[0] * turns[1] <= 0 and turns[2] * turns[3] <= 0
+            if meet:
+                return i, j
+    return None
 
 
 def _check_periodic_reach(case, path: str, w) -> None:

@@ -182,12 +182,12 @@ def test_labels_follow_the_nearest_film_point():
 def test_the_search_by_blocks_finds_what_a_search_of_every_segment_finds():
     """psph.coupling.polylines passes over blocks of BLOCK segments no nearer than the nearest point so far: the
     labels of 20,000 random points near two films (a zigzag of 37 segments, not a whole number of blocks, and a
-    straight one) are those of the same kernel with every block's box infinite (nothing passed over)."""
+    straight one above it) are those of the same kernel with every block's box infinite (nothing passed over)."""
     from psph.coupling.polylines import BLOCK, _polyline_sides
 
     x = np.linspace(0.1, 0.7, 38)
     zigzag = str(np.column_stack([x, 0.3 + 0.02 * (-1.0) ** np.arange(38)]).tolist())
-    case = thin_plate(zigzag, extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.75, 0.6], [0.75, 0.1]]\n')
+    case = thin_plate(zigzag, extra_walls='\n[[walls]]\ntype = "film"\npoints = [[0.4, 0.65], [0.4, 0.5]]\n')
     films = Films(case).facets
     assert len(films.seg_a) == 38 and 37 % BLOCK
     pos = np.random.default_rng(5).uniform([0.0, 0.0], [0.8, 0.7], (20000, 2))
@@ -408,6 +408,13 @@ BAD = {
                            ["walls[1]:", "stands still", "velocity"]),
     "film-with-corner": (THIN_PLATE.replace(FILM_LINE, FILM_LINE + "\nmin = [0.4, 0.0]"),
                          ["walls[1].min", "no meaning for a film"]),
+    "films-too-close": (THIN_PLATE + '\n[[walls]]\ntype = "film"\npoints = [[0.5, 0.1], [0.5, 0.3]]\n',
+                        ["walls[2]:", "is a film 0.1 m from the film walls[1], closer than 0.148 m"]),
+    "self-crossing": (THIN_PLATE.replace(FILM_LINE, "points = [[0.3, 0.1], [0.5, 0.3], [0.5, 0.1], [0.3, 0.3]]"),
+                      ["walls[1].points", "crosses itself (segments 0 and 2)"]),
+    "folded-back": (THIN_PLATE.replace(FILM_LINE, "points = [[0.3, 0.1], [0.3, 0.3], [0.35, 0.3], [0.3, 0.3001], "
+                                                  "[0.3, 0.2]]"),
+                    ["walls[1].points", "crosses itself (segments 0 and 3)"]),
     "points-on-a-box": (THIN_PLATE.replace('open_sides = ["+y"]', 'open_sides = ["+y"]\npoints = [[0.0, 0.0], [0.8, 0.0]]'),
                         ["walls[0].points", "is for a film, not a box"]),
 }

@@ -138,13 +138,13 @@ def test_film_particles_are_two_faces_of_layers_mirrored_across_the_plane(shape)
 
 
 def test_labels_follow_the_nearest_film_point_in_3d():
-    """The upright film x = 0.4, y -0.1..0.6, z 0..0.08 (normal +x), and a second one, a horizontal square at y = 0.65
-    (normal -y), in a domain not periodic. Past an open edge or corner the label is +-(f + 1.5); farther than `reach`, 0."""
-    second = ('\n[[walls]]\ntype = "film"\n'
-              'points = [[0.6, 0.65, 0.0], [0.7, 0.65, 0.0], [0.7, 0.65, 0.08], [0.6, 0.65, 0.08]]\n')
+    """The upright film x = 0.4, y -0.1..0.6, z 0..0.08 (normal +x), and a second one, a horizontal square at y = 0.65,
+    x = 1.0..1.1 (normal -y), in a domain not periodic. Past an open edge or corner the label is +-(f + 1.5); farther than `reach`, 0."""
+    second = ('\n[[walls]]\ntype = "film"\n'   # out of the tank, far enough from the first (check_films_apart)
+              'points = [[1.0, 0.65, 0.0], [1.1, 0.65, 0.0], [1.1, 0.65, 0.08], [1.0, 0.65, 0.08]]\n')
     closed = (THIN_PLATE_3D.replace("periodic = [false, false, true]", "")   # its z edges open: not periodic
               .replace("min = [-0.1, -0.1, 0.0]", "min = [-0.1, -0.1, -0.3]").replace("max = [0.9, 0.8, 0.08]",
-                                                                                   "max = [0.9, 0.8, 0.4]"))
+                                                                                   "max = [1.4, 0.8, 0.4]"))
     case = parse_case(load_toml(closed + second))
     assert not any(case.periodic)
     films = Films(case)
@@ -157,7 +157,7 @@ def test_labels_follow_the_nearest_film_point_in_3d():
         (0.42, 0.3, 0.081): 1.5, (0.38, 0.3, -0.001): -1.5,                            # the z edges
         (0.41, 0.62, 0.09): 1.5,                                                       # a corner
         (0.4, 0.3, 0.04): 1.0,                                                         # on it: the normal's side
-        (0.65, 0.64, 0.04): 2.0, (0.65, 0.66, 0.04): -2.0, (0.75, 0.64, 0.04): 2.5,   # the second film: normal -y
+        (1.05, 0.64, 0.04): 2.0, (1.05, 0.66, 0.04): -2.0, (1.15, 0.64, 0.04): 2.5,   # the second film: normal -y
     }
     pos = np.array(list(probes))
     side = np.full(len(pos) + 1, 7.0)
@@ -208,3 +208,17 @@ def test_a_film_near_a_periodic_boundary_must_span_the_period():
     message = str(err.value)
     assert "\n" not in message and message.startswith("walls[1].points")
     assert "periodic boundary along z without spanning it" in message and "from 0 to 0.08" in message
+
+
+def test_3d_films_too_close_are_refused():
+    """Two films nearer than twice their walls' depth and a support (0.366 m at dp = 0.02; these are 0.206 m apart,
+    corner to edge): one line, both named."""
+    second = ('\n[[walls]]\ntype = "film"\n'
+              'points = [[0.6, 0.65, 0.0], [0.7, 0.65, 0.0], [0.7, 0.65, 0.08], [0.6, 0.65, 0.08]]\n')
+    with pytest.raises(CaseError) as err:
+        parse_case(load_toml(THIN_PLATE_3D + second))
+    message = str(err.value)
+    assert "\n" not in message and message.startswith("walls[2]:")
+    assert "from the film walls[1], closer than 0.366 m" in message
+    gap = float(message.split("is a film ")[1].split(" m")[0])   # from stations dp apart: within dp/2 of 0.206
+    assert 0.206 <= gap <= 0.206 + 0.01, gap
