@@ -143,9 +143,9 @@ def check_films_apart(case) -> None:
             apart = 2.0 * (max(film_layers(case, w), film_layers(case, other)) * case.numerics.dp + 2.0 * case.h)
             gap = min(_distance_to(case, w, other), _distance_to(case, other, w))
             if gap < apart:
-                raise CaseError(_path(case, w), f"is a film {gap:.3g} m from the film {_path(case, other)}, closer than "
-                                                f"{apart:.3g} m (twice its walls' depth and a kernel support): water "
-                                                "between them would feel the farther one's walls",
+                raise CaseError(_path(case, w), f"is a film {gap:.3g} m from the film {_path(case, other)}, closer "
+                                                f"than {apart:.3g} m (twice its walls' depth and a kernel support): "
+                                                "water between them would feel the farther one's walls",
                                 "move the films apart, or refine numerics.dp")
 
 

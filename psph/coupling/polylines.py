@@ -156,4 +156,5 @@ class PolylineFilms:
         lo, hi = np.minimum(self.seg_a, tip), np.maximum(self.seg_a, tip)
         films = np.hstack([np.minimum.reduceat(lo, self.film_segs[:, 0]) - reach,
                            np.maximum.reduceat(hi, self.film_segs[:, 0]) + reach])
-        return films, np.hstack([np.minimum.reduceat(lo, self.block_starts), np.maximum.reduceat(hi, self.block_starts)])
+        blocks = np.hstack([np.minimum.reduceat(lo, self.block_starts), np.maximum.reduceat(hi, self.block_starts)])
+        return films, blocks

@@ -415,7 +415,8 @@ BAD = {
     "folded-back": (THIN_PLATE.replace(FILM_LINE, "points = [[0.3, 0.1], [0.3, 0.3], [0.35, 0.3], [0.3, 0.3001], "
                                                   "[0.3, 0.2]]"),
                     ["walls[1].points", "crosses itself (segments 0 and 3)"]),
-    "points-on-a-box": (THIN_PLATE.replace('open_sides = ["+y"]', 'open_sides = ["+y"]\npoints = [[0.0, 0.0], [0.8, 0.0]]'),
+    "points-on-a-box": (THIN_PLATE.replace('open_sides = ["+y"]',
+                                           'open_sides = ["+y"]\npoints = [[0.0, 0.0], [0.8, 0.0]]'),
                         ["walls[0].points", "is for a film, not a box"]),
 }
 

@@ -139,7 +139,8 @@ def test_film_particles_are_two_faces_of_layers_mirrored_across_the_plane(shape)
 
 def test_labels_follow_the_nearest_film_point_in_3d():
     """The upright film x = 0.4, y -0.1..0.6, z 0..0.08 (normal +x), and a second one, a horizontal square at y = 0.65,
-    x = 1.0..1.1 (normal -y), in a domain not periodic. Past an open edge or corner the label is +-(f + 1.5); farther than `reach`, 0."""
+    x = 1.0..1.1 (normal -y), in a domain not periodic. Past an open edge or corner the label is +-(f + 1.5);
+    farther than `reach`, 0."""
     second = ('\n[[walls]]\ntype = "film"\n'   # out of the tank, far enough from the first (check_films_apart)
               'points = [[1.0, 0.65, 0.0], [1.1, 0.65, 0.0], [1.1, 0.65, 0.08], [1.0, 0.65, 0.08]]\n')
     closed = (THIN_PLATE_3D.replace("periodic = [false, false, true]", "")   # its z edges open: not periodic
