@@ -30,7 +30,7 @@ class CorotationalBeam2D:
         self.length0 = np.hypot(d[:, 0], d[:, 1])
         if np.any(self.length0 <= 0):
             raise ValueError("a beam element has zero length")
-        self.angle0 = np.arctan2(d[:, 1], d[:, 0])
+        self.direction0 = d / self.length0[:, None]   # the reference chords' (cos, sin)
         self.EA, self.EI = youngs_modulus * area, youngs_modulus * second_moment
         self.rho_A, self.rho_I = density * area, density * second_moment
         self.n_nodes = len(X)
@@ -55,14 +55,15 @@ class CorotationalBeam2D:
         return "line", self.conn
 
     def evaluate(self, u, want_tangent):
-        beam_forces(self.conn, self.X, u.reshape(-1, 3), self.length0, self.angle0, self.EA, self.EI,
+        beam_forces(self.conn, self.X, u.reshape(-1, 3), self.length0, self.direction0, self.EA, self.EI,
                     want_tangent, self._f, self._k, self._w)
         return self._f, (self._k if want_tangent else None), float(self._w.sum())
 
 
 @numba.njit(cache=True)
-def beam_forces(conn, X, u, length0, angle0, EA, EI, want_tangent, f_el, k_el, energy_el):
-    """Element forces (nel, 6), tangents (nel, 6, 6) and strain energies, as in the module docstring."""
+def beam_forces(conn, X, u, length0, direction0, EA, EI, want_tangent, f_el, k_el, energy_el):
+    """Element forces (nel, 6), tangents (nel, 6, 6) and strain energies, as in the module docstring; direction0
+    (nel, 2) the reference chords' (cos b0, sin b0)."""
     B = np.empty((3, 6))
     D = np.empty((3, 3))
     for e in range(conn.shape[0]):
@@ -72,7 +73,7 @@ def beam_forces(conn, X, u, length0, angle0, EA, EI, want_tangent, f_el, k_el, e
         L0 = length0[e]
         l = math.sqrt(dx * dx + dy * dy)
         c, s = dx / l, dy / l
-        c0, s0 = math.cos(angle0[e]), math.sin(angle0[e])
+        c0, s0 = direction0[e, 0], direction0[e, 1]
         rot = math.atan2(c0 * s - s0 * c, c0 * c + s0 * s)   # chord rotation, in (-pi, pi]
         stretch = l - L0
         t1 = _wrap(u[a, 2] - rot)
@@ -110,5 +111,8 @@ def beam_forces(conn, X, u, length0, angle0, EA, EI, want_tangent, f_el, k_el, e
 
 @numba.njit(cache=True)
 def _wrap(angle):
-    """An angle in (-pi, pi]: the element's local end rotations stay small, however far the beam turns."""
+    """An angle in (-pi, pi]: the element's local end rotations stay small, however far the beam turns (the
+    trigonometry only for the nodes that turned past half a turn: it is most of the forces' cost)."""
+    if -math.pi < angle <= math.pi:
+        return angle
     return math.atan2(math.sin(angle), math.cos(angle))

@@ -23,6 +23,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from psph.errors import SimulationDiverged
+from psph.solid.beam2d import CorotationalBeam2D, beam_forces
+from psph.solid.sparse import BandedLU, band_solve, half_bandwidth
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,10 @@ class NewtonSettings:
 # about 0.5 % a beam's modified Newton needs more iterations than refresh_after allows (measured), and the
 # factorisation would be dropped after the step anyway
 KEPT_DT_CHANGE = 0.005
+
+# the widest band (entries within this of the diagonal) factorised as a band rather than by SuperLU: a planar beam
+# chain numbered node by node has 5
+MAX_BANDWIDTH = 16
 
 
 class Newmark:
@@ -63,6 +69,7 @@ class Newmark:
         a0, a1 = rayleigh
         self._k0 = k0 if a1 else None
         self._a0, self._a1 = a0, a1
+        self._beam = _banded_beam(structure, k0) if not a1 else None
         free = structure.free
         self._free_dofs = np.flatnonzero(free)
         self._undamped = np.zeros(n)   # the damping force without damping, read-only
@@ -93,48 +100,54 @@ class Newmark:
             return self._solve_step(reuse=False)
 
     def _solve_step(self, reuse: bool) -> int:
-        s, dt, al, be = self.s, self.dt, self.alpha, self.beta
-        free, m = s.free, s.mass
-        t1 = self.t + dt
-        u0, v0, a0 = self.u, self.v, self.a
-        u = u0 + dt * v0 + dt * dt * (0.5 - be) * a0       # predictor with a_{n+1} = 0
-        u[s.fixed] = s.prescribed(t1)
+        s = self.s
+        t1 = self.t + self.dt
         f_ext = s.external(t1)
-        scale = max(np.linalg.norm(f_ext[free]), np.linalg.norm(self._r_old[free]),
-                    np.linalg.norm((m * a0)[free]), 1e-300)   # loads, internal or inertial forces
+        u, scale = _predict(self.u, self.v, self.a, self.dt, self.beta, f_ext, self._r_old, s.mass, self._free_dofs)
+        u[s.fixed] = s.prescribed(t1)
         norm_before = np.inf
         res = np.empty(len(self._free_dofs))
         for it in range(1, self.newton.max_iterations + 1):
-            a, v = self._kinematics(u)
             fresh = self._lu is None or not reuse
-            f_int, k, energy = s.internal(u, want_tangent=fresh)
-            r_new = np.empty_like(u)
-            finite = _balance(f_int, self._damping(v), f_ext, m, a, self._r_old, al, self._free_dofs, r_new, res)
-            norm = np.linalg.norm(res)
-            if not finite or (reuse and norm > norm_before):
+            a, v, r_new, k, energy, norm, corrected = self._iterate(u, f_ext, fresh, res)
+            if not math.isfinite(norm) or (reuse and norm > norm_before):
                 break   # diverging (a kept tangent: let full Newton take the step)
             norm_before = norm
             if norm <= self.newton.tolerance * scale and it > 1:
                 return self._accept(t1, u, v, a, r_new, energy, it)
-            if fresh:
-                self._factorise(u.copy(), k)
-            du = self._lu.solve(-res)
-            u = u.copy()
-            u[self._free_dofs] += du
-            if np.max(np.abs(du)) <= self.newton.step_tolerance * s.size:
-                a, v = self._kinematics(u)
-                f_int, _, energy = s.internal(u, want_tangent=False)
-                return self._accept(t1, u, v, a, f_int + self._damping(v) - f_ext, energy, it)
+            if corrected is None:
+                if fresh:
+                    self._factorise(u.copy(), k)
+                corrected = _corrected(u, self._free_dofs, self._lu.solve(-res))
+            u, du_max = corrected
+            if du_max <= self.newton.step_tolerance * s.size:
+                a, v, r_new, _, energy, _, _ = self._iterate(u, f_ext, False, res)
+                return self._accept(t1, u, v, a, r_new, energy, it)
         raise SimulationDiverged(f"the structure's Newton iteration did not converge at t = {t1:.6g} s "
                                  f"(residual {np.linalg.norm(res):.3g} against force scale {scale:.3g}); "
                                  "likely cause: a time step too large for the deformation, or an unstable load; "
                                  "try a smaller solid_numerics.dt")
 
-    def _kinematics(self, u):
-        """Newmark's acceleration and velocity at the end of the step for its displacement u."""
+    def _iterate(self, u, f_ext, fresh, res):
+        """At the step's end displacement u: Newmark's acceleration and velocity, r_new = f_int + C v - f_ext, the
+        HHT balance on the free dofs into res and its norm (not finite if res is not), the free-free tangent if
+        fresh (else None), the strain energy, and (u corrected, largest |correction|) by the kept factorisation for
+        a lone beam with a BandedLU: one numba call then (else None, for the caller to solve)."""
+        args = (u, self.u, self.v, self.a, self.dt, self.beta, self.gamma)
+        lu = self._lu
+        if not fresh and isinstance(lu, BandedLU):
+            b = self._beam
+            a, v, r_new, energy, norm, u_next, du_max = _beam_iteration(
+                b.conn, b.X, b.length0, b.direction0, b.EA, b.EI, b.dofs, b._f, b._k, b._w, *args,
+                f_ext, self.s.mass, self._r_old, self.alpha, self._a0, self._free_dofs, lu.band, lu.b, res)
+            return a, v, r_new, None, energy, norm, (u_next, du_max)
         a, v = np.empty_like(u), np.empty_like(u)
-        _kinematics(u, self.u, self.v, self.a, self.dt, self.beta, self.gamma, a, v)
-        return a, v
+        _kinematics(*args, a, v)
+        f_int, k, energy = self.s.internal(u, want_tangent=fresh)
+        r_new = np.empty_like(u)
+        norm = _balance(f_int, self._damping(v), f_ext, self.s.mass, a, self._r_old, self.alpha, self._free_dofs,
+                        r_new, res)
+        return a, v, r_new, k, energy, norm, None
 
     def _jacobian(self, k, dt):
         """dR/du on the free dofs at step dt: (1 + alpha) (K + gamma / (beta dt) C) + M / (beta dt^2)."""
@@ -149,10 +162,9 @@ class Newmark:
     def _accept(self, t1, u, v, a, r_new, energy, iterations):
         if self._a0 or self._a1:  # trapezoidal work of the damping forces over the step
             self.dissipated += float(0.5 * (self._damping(v) + self._damping(self.v)) @ (u - self.u))
-        fixed = self.s.fixed
-        reaction = (self.s.mass * a + (1 + self.alpha) * r_new - self.alpha * self._r_old)[fixed]
-        self.boundary_work += float(0.5 * (reaction + self._reaction) @ (u - self.u)[fixed])
-        self._reaction = reaction
+        self._reaction, work = _reaction(self.s.mass, a, r_new, self._r_old, self.alpha, self.s.fixed, u, self.u,
+                                         self._reaction)
+        self.boundary_work += work
         self.t, self.u, self.v, self.a = t1, u, v, a
         self._r_old, self.strain_energy = r_new, energy
         self.iterations = iterations
@@ -167,7 +179,9 @@ class Newmark:
         """Factorise the Jacobian of tangent k, formed at displacement u and step dt (default: the current one;
         both kept, to rebuild it on a restore)."""
         dt = self.dt if dt is None else dt
-        self._lu = spla.splu(self._jacobian(k, dt).tocsc())
+        jac = self._jacobian(k, dt)
+        lu = BandedLU(jac) if self._beam is not None else None
+        self._lu = lu if lu is not None and lu.ok else spla.splu(jac.tocsc())
         self._tangent_at = (u, dt)
         self.factorisations += 1
 
@@ -236,17 +250,93 @@ def _kinematics(u, u0, v0, a0, dt, be, ga, a, v):
 
 
 @numba.njit(cache=True)
+def _predict(u0, v0, a0, dt, be, f_ext, r_old, m, free_dofs):
+    """The predictor u0 + dt v0 + dt^2 (1/2 - beta) a0 (a_{n+1} = 0), and the step's force scale: the largest norm
+    on the free dofs of the loads, the internal or the inertial forces."""
+    u = u0 + dt * v0 + dt * dt * (0.5 - be) * a0
+    loads = internal = inertial = 0.0
+    for i in free_dofs:
+        loads += f_ext[i] * f_ext[i]
+        internal += r_old[i] * r_old[i]
+        inertial += (m[i] * a0[i]) ** 2
+    return u, max(math.sqrt(loads), math.sqrt(internal), math.sqrt(inertial), 1e-300)
+
+
+@numba.njit(cache=True)
 def _balance(f_int, damping, f_ext, m, a, r_old, al, free_dofs, r_new, res):
     """r_new = f_int + C v - f_ext, and res the HHT balance M a + (1 + alpha) r_new - alpha r_old on the free dofs;
-    returns whether res is finite."""
+    returns the norm of res."""
     for i in range(f_int.shape[0]):
         r_new[i] = f_int[i] + damping[i] - f_ext[i]
-    finite = True
+    total = 0.0
     for j in range(free_dofs.shape[0]):
-        i = free_dofs[j]
-        res[j] = m[i] * a[i] + (1 + al) * r_new[i] - al * r_old[i]
-        finite = finite and math.isfinite(res[j])
-    return finite
+        res[j] = _hht(m, a, r_new, r_old, al, free_dofs[j])
+        total += res[j] * res[j]
+    return math.sqrt(total)
+
+
+@numba.njit(cache=True)
+def _reaction(m, a, r_new, r_old, al, fixed, u, u0, reaction0):
+    """The reaction at the constrained dofs (the HHT balance there) at the end of the step from u0 to u, and the
+    supports' work over it by the trapezoidal rule from the reaction at its start, reaction0."""
+    reaction = np.empty(fixed.shape[0])
+    work = 0.0
+    for j in range(fixed.shape[0]):
+        i = fixed[j]
+        reaction[j] = _hht(m, a, r_new, r_old, al, i)
+        work += 0.5 * (reaction[j] + reaction0[j]) * (u[i] - u0[i])
+    return reaction, work
+
+
+@numba.njit(cache=True)
+def _hht(m, a, r_new, r_old, al, i):
+    """The HHT balance M a + (1 + alpha) r_new - alpha r_old at dof i."""
+    return m[i] * a[i] + (1 + al) * r_new[i] - al * r_old[i]
+
+
+@numba.njit(cache=True)
+def _corrected(u, free_dofs, du):
+    """A copy of u with the correction du (on the free dofs) added, and the largest |du| (NaN if any is)."""
+    out = u.copy()
+    largest = 0.0
+    for j in range(free_dofs.shape[0]):
+        out[free_dofs[j]] += du[j]
+        d = abs(du[j])
+        if d > largest or d != d:   # a NaN stays: no step tolerance is met by it
+            largest = d
+    return out, largest
+
+
+def _banded_beam(structure, k0):
+    """The structure's planar beam if it is its only element set and its tangent k0 is banded: its Jacobian is then
+    a BandedLU, and a Newton iteration with it kept one numba call (_beam_iteration), where the generic calls
+    (Structure.internal, SuperLU) cost the coupled step of a flag or gate several times its arithmetic."""
+    parts = structure.parts
+    if len(parts) == 1 and isinstance(parts[0], CorotationalBeam2D) and half_bandwidth(k0) <= MAX_BANDWIDTH:
+        return parts[0]
+    return None
+
+
+@numba.njit(cache=True)
+def _beam_iteration(conn, X, length0, direction0, EA, EI, dofs, f_el, k_el, energy_el,
+                    u, u0, v0, a0, dt, be, ga, f_ext, m, r_old, al, mass_damping, free_dofs, band, b, res):
+    """Newmark._iterate for a structure made of one CorotationalBeam2D (with mass-proportional damping only) and a
+    kept BandedLU (band, b): the kinematics, the beam's forces summed over its elements, the balance into res, and
+    the correction; returns a, v, r_new, the strain energy, |res|, the corrected u and the largest correction."""
+    n = u.shape[0]
+    a, v = np.empty(n), np.empty(n)
+    _kinematics(u, u0, v0, a0, dt, be, ga, a, v)
+    beam_forces(conn, X, u.reshape((-1, 3)), length0, direction0, EA, EI, False, f_el, k_el, energy_el)
+    f_int = np.zeros(n)
+    for e in range(dofs.shape[0]):
+        for j in range(dofs.shape[1]):
+            f_int[dofs[e, j]] += f_el[e, j]
+    r_new = np.empty(n)
+    norm = _balance(f_int, mass_damping * m * v, f_ext, m, a, r_old, al, free_dofs, r_new, res)
+    du = -res
+    band_solve(band, b, du)
+    u_next, du_max = _corrected(u, free_dofs, du)
+    return a, v, r_new, energy_el.sum(), norm, u_next, du_max
 
 
 def solve_static(structure, load_steps: int = 10, newton: NewtonSettings = NewtonSettings(), load_scale: float = 1.0):
