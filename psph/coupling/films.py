@@ -140,13 +140,18 @@ def check_films_apart(case) -> None:
                                                             f"{k[1]})", "give a polyline that does not")
     for f, w in films:
         for g, other in films[:f]:
-            apart = 2.0 * (max(film_layers(case, w), film_layers(case, other)) * case.numerics.dp + 2.0 * case.h)
+            apart = 2.0 * max(_walls_and_support(case, w), _walls_and_support(case, other))
             gap = min(_distance_to(case, w, other), _distance_to(case, other, w))
             if gap < apart:
                 raise CaseError(_path(case, w), f"is a film {gap:.3g} m from the film {_path(case, other)}, closer "
                                                 f"than {apart:.3g} m (twice its walls' depth and a kernel support): "
                                                 "water between them would feel the farther one's walls",
                                 "move the films apart, or refine numerics.dp")
+
+
+def _walls_and_support(case, w) -> float:
+    """How far beyond film w a fluid particle can feel it: its walls' depth and a kernel support."""
+    return film_layers(case, w) * case.numerics.dp + 2.0 * case.h
 
 
 def _path(case, w) -> str:
@@ -202,7 +207,7 @@ def _check_periodic_reach(case, path: str, w) -> None:
     """The labels look at a film, not at its periodic images: a film within reach of a periodic boundary must go
     through it, spanning the period (a 3D film: its edges on both boundaries, where it has none)."""
     pts = film_points(w)
-    reach = film_layers(case, w) * case.numerics.dp + 2.0 * case.h
+    reach = _walls_and_support(case, w)
     for a in range(case.dim):
         if not case.periodic[a]:
             continue
@@ -274,9 +279,10 @@ def initial_sides(case, pos: np.ndarray, kind: np.ndarray, wall_side: np.ndarray
     walls cut other walls: a structure's strip is clamped or ends at a wall without its layers going on into it,
     so that a wall there serves both its faces.)"""
     side = wall_side.astype(float).copy()
-    Films(case, moving).labels(pos, kind == Kind.FLUID, side)
+    films = Films(case, moving)
+    films.labels(pos, kind == Kind.FLUID, side)
     if film_walls(case):
         other_walls = (kind == Kind.WALL) & (wall_side == 0.0)
-        Films(case).labels(pos, other_walls, side)
+        (films if moving is None else Films(case)).labels(pos, other_walls, side)
         side[other_walls] = np.trunc(side[other_walls])
     return side

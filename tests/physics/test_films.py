@@ -339,22 +339,28 @@ def test_fluid_and_film_exchange_equal_and_opposite_momentum(points, viscosity, 
 
 
 # ---- a short run of thin-plate-hydrostatic --------------------------------------------------------------------
+def thin_plate_run(tmp_path, case, *args, timeout):
+    """The metrics of a run of `case` (psph in a subprocess), which must complete with no particle through the film
+    and none flipping its label."""
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "psph", case, *args, "--out", str(out), "--quiet", "--threads", "1",
+                        "--set", "run.vtu=false", "--set", "run.pictures=false"],
+                       capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["films"] == {"side_flips": 0}
+    assert summary["metrics"]["particles_crossed"] == 0
+    return summary["metrics"]
+
+
 def test_thin_plate_holds_the_water_and_lets_none_through(tmp_path):
     """dp = 0.02, 0.5 s (2098 steps; 4 to 40 s on one thread, by the machine's load): the force, averaged over
     the last half (about four periods of the tank's sloshing, +-4 % around the mean), measured 0.0018 of
     rho g (H1^2 - H2^2) / 2 (0.0037 at 0.3 s, 0.00065 at 1.0 s); asserted 0.005. The face pressures' rms errors,
     measured 0.0099 (deep face) and 0.027 (shallow face: 10 particles below its surface's truncation);
     asserted 0.05. No particle through the film, none flipping its label."""
-    out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "psph", "thin-plate-hydrostatic", "--dp", "0.02", "--t-end", "0.5",
-                        "--out", str(out), "--quiet", "--threads", "1", "--set", "run.vtu=false",
-                        "--set", "run.pictures=false"], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed"
-    assert summary["films"] == {"side_flips": 0}
-    m = summary["metrics"]
-    assert m["particles_crossed"] == 0
+    m = thin_plate_run(tmp_path, "thin-plate-hydrostatic", "--dp", "0.02", "--t-end", "0.5", timeout=600)
     assert m["reference_fx"] == pytest.approx(0.5 * 1000.0 * 9.81 * (0.4 ** 2 - 0.2 ** 2), rel=1e-12)
     assert m["force_error"] < 0.005, m
     assert m["face_pressure_error_minus"] < 0.05 and m["face_pressure_error_plus"] < 0.05, m

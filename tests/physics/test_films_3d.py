@@ -5,10 +5,6 @@ The masking of pairs across a 3D film and the momentum it exchanges with the flu
 test_films (parametrised over the dimension).
 """
 
-import json
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -18,6 +14,7 @@ from psph.config import load_toml, parse_case
 from psph.coupling.films import Films, film_layers, film_particle_count, film_particles, film_points
 from psph.coupling.triangles import closest_on_triangle, fan, open_edges, triangle_normals
 from psph.errors import CaseError
+from test_films import thin_plate_run, two_waters
 
 THIN_PLATE_3D = builtin_cases()["thin-plate-hydrostatic-3d"].read_text()
 
@@ -89,8 +86,6 @@ def test_film_particles_are_two_faces_of_layers_mirrored_across_the_plane(shape)
     (pos + offset) is its mirror image across the plane, on the face its label names; in the plane the particles
     are one lattice for every layer, inside the polygon: for the rectangle its cells tile it exactly, for the tilted
     pentagon (three triangles) as many as its area holds."""
-    from test_films import two_waters
-
     case = thin_plate_3d() if shape == "rectangle" else two_waters(pentagon(), dim=3)
     wall = next(w for w in case.walls if w.type == "film")
     nodes = film_points(wall)
@@ -173,16 +168,7 @@ def test_a_3d_thin_plate_holds_the_water_and_lets_none_through(tmp_path):
     """thin-plate-hydrostatic-3d at dp = 0.02 for 0.3 s: the force within 2 % of rho g (H1^2 - H2^2) W / 2 (the
     averaging window, the last half, holds only two of the tank's sloshing periods), no particle through the film
     and none flipping its label."""
-    out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "psph", "thin-plate-hydrostatic-3d", "--t-end", "0.3",
-                        "--out", str(out), "--quiet", "--threads", "1", "--set", "run.vtu=false",
-                        "--set", "run.pictures=false"], capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed"
-    assert summary["films"] == {"side_flips": 0}
-    m = summary["metrics"]
-    assert m["particles_crossed"] == 0
+    m = thin_plate_run(tmp_path, "thin-plate-hydrostatic-3d", "--t-end", "0.3", timeout=900)
     assert m["reference_fx"] == pytest.approx(0.5 * 1000.0 * 9.81 * (0.4 ** 2 - 0.2 ** 2) * 0.08, rel=1e-12)
     assert m["force_error"] < 0.02, m
 
