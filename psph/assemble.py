@@ -12,7 +12,7 @@ import numpy as np
 from psph.cases.build import count_particles
 from psph.config import Case
 from psph.coupling.films import Films
-from psph.coupling.structure import reference_polyline
+from psph.coupling.structure import reference_shape
 from psph.kernels import KERNELS, normalisation
 from psph.kinds import Kind
 from psph.neighbours import Grid, sort_by_cell
@@ -132,7 +132,7 @@ class FluidRHS:
         self.body_kernel = (body_force_kernel(case.dim, self.sw.kernel, self.sw.viscosity, self.sw.films)
                             if case.bodies else None)
         # thin films: the fluid's side labels, relabelled after each step (the integrator)
-        moving = reference_polyline(case) if case.structure is not None else None
+        moving = reference_shape(case) if case.structure is not None else None
         self.films = Films(case, moving) if self.sw.films else None
         self.times = PhaseTimes()
 

@@ -12,7 +12,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from psph.coupling.settings import STRUCTURE_SECTIONS, Coupling, parse_structure
+from psph.coupling.settings import STRUCTURE_SECTIONS, Coupling, has_structure, parse_structure
 from psph.errors import CaseError
 from psph.schema import (MAX_COUNT, CaseInfo, RunOutput, build_table, changed_keys, check_vector, did_you_mean,
                          spec, suggest)
@@ -510,6 +510,9 @@ def _validation_problem(case: Case) -> tuple[str, str] | None:
                                       and any(case.gravity)):
         return ("the elastic-plate reference is a strip clamped at both ends under water and gravity",
                 "give a [solid] with clamped = 'both', a [coupling] table and fluid.gravity")
+    if v == "membrane_column" and not (case.structure is not None and case.structure.membrane is not None
+                                       and any(case.gravity)):
+        return "the membrane-column reference is a [membrane] under water", "give [membrane] and fluid.gravity"
     if v in ("elastic_gate", "turek_hron_fsi") and case.structure is None:
         return f"the {v} reference is a structure in the fluid", "give [solid] and [coupling] tables"
     if v == "taylor_green":
@@ -527,7 +530,7 @@ def num_laminar(case: Case) -> bool:
 
 
 FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break", "cavity", "channel",
-                     "wind_tunnel", "turek_hron_cfd", "thin_plate", "elastic_plate",
+                     "wind_tunnel", "turek_hron_cfd", "thin_plate", "elastic_plate", "membrane_column",
                      "elastic_gate", "turek_hron_fsi")
 
 
@@ -1026,13 +1029,12 @@ def _validate_bodies(case: Case) -> None:
 
 
 def _validate_coupling(case: Case) -> None:
-    """A structure in the fluid: a 2D strip, its body one of [[bodies]] and no wall's, under mDBC walls."""
+    """A structure in the fluid (a 2D strip's beam, a 3D membrane or wing), its body one of [[bodies]] and no wall's,
+    under mDBC walls."""
     if case.structure is None:
         return
     c = case.coupling
-    if case.dim != 2:
-        raise CaseError("[solid]", "a structure in the fluid is a 2D strip for now", "set case.dim = 2")
-    if case.structure.solid.model != "beam":
+    if case.dim == 2 and case.structure.solid.model != "beam":
         raise CaseError("solid.model", "the fluid couples to the beam model of a strip for now", "set it to 'beam'")
     if c.body not in {b.name for b in case.bodies}:
         raise CaseError("coupling.body", f"{c.body!r} is not a body of [[bodies]]",
@@ -1096,7 +1098,7 @@ def parse_case(doc: dict):
         if not isinstance(tables, list):
             raise CaseError(name, f"expected [[{name}]] tables")
         parts[name] = tuple(build_table(cls, t, f"{name}[{i}]") for i, t in enumerate(tables))
-    if "solid" in doc:
+    if has_structure(doc):
         if "coupling" not in doc:
             raise CaseError("[coupling]", "missing section: a structure in the fluid needs it",
                             "add a [coupling] table with body = NAME (a [[bodies]] name)")
@@ -1151,7 +1153,7 @@ def _optional_sections(doc: dict) -> set:
     solid = _solid_config()
     if solid.is_structure_case(doc):
         return set(solid.OPTIONAL_SECTIONS)
-    return {"solid_numerics"} if "solid" in doc else set()   # a structure in the fluid
+    return {"solid_numerics"} if has_structure(doc) else set()   # a structure in the fluid
 
 
 def toml_value(v) -> str:

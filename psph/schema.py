@@ -199,9 +199,10 @@ class CaseInfo:
     description: str = spec("", doc="one line shown by psph --list")
     validation: str = spec("none", choices=("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break",
                                             "cavity", "channel", "wind_tunnel", "turek_hron_cfd", "thin_plate",
-                                            "elastic_plate", "elastic_gate", "turek_hron_fsi", "turek_hron_csm1",
-                                            "turek_hron_csm2", "turek_hron_csm3", "cantilever_elastica",
-                                            "hencky_membrane", "quasi_flexible_static", "energy_balance"),
+                                            "elastic_plate", "membrane_column", "elastic_gate", "turek_hron_fsi",
+                                            "turek_hron_csm1", "turek_hron_csm2", "turek_hron_csm3",
+                                            "cantilever_elastica", "hencky_membrane", "quasi_flexible_static",
+                                            "energy_balance"),
                            doc="which reference the run is checked against")
 
 

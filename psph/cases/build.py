@@ -9,7 +9,8 @@ import numpy as np
 from psph.cases.disk import DiskLattice, disk_covers, disk_lattice, disk_surface
 from psph.config import Block, Case, Wall, box_wall_extent, disk_box, wall_layers_for
 from psph.coupling.films import film_particle_count, film_particles, film_walls, initial_sides
-from psph.coupling.structure import reference_polyline, structure_layout, structure_particles
+from psph.coupling.structure import reference_shape, structure_layout, structure_particles, structure_thickness
+from psph.errors import CaseError
 from psph.kinds import KIND_DTYPE, Kind
 from psph.zones.geometry import build_order, imposed_velocity, zone_geometries
 from psph.particles import ParticleSet
@@ -52,7 +53,7 @@ def count_particles(case: Case) -> int:
     memory check before a build)."""
     dp = case.numerics.dp
     total = structure_first_gid(case) + sum(lattice_count(g.lo, g.hi, dp) for g in zone_geometries(case))
-    return total + (len(structure_layout(case, reference_polyline(case))) if case.structure is not None else 0)
+    return total + (len(structure_layout(case, reference_shape(case))) if case.structure is not None else 0)
 
 
 def count_wall_particles(case: Case, w: Wall) -> int:
@@ -189,21 +190,51 @@ def wetted_walls(case: Case, pos: np.ndarray, kind: np.ndarray) -> np.ndarray:
     axes too: the walls the water's weight rests on. The others (a dry wall beside or above the water, the
     deepest layers of a wall) start at rho0: no fluid loads them, and under DBC a wall's density changes only
     through fluid neighbours, so a dry wall given the pressure of its depth would keep it until water arrives."""
-    from scipy.spatial import cKDTree
-
     wall = kind == Kind.WALL
     wet = np.zeros(len(pos), bool)
     if not wall.any() or wall.all():
         return wet
+    wet[wall] = np.isfinite(_nearest(case, pos[~wall], pos[wall], 2.0 * case.h))
+    return wet
+
+
+def _nearest(case: Case, points: np.ndarray, queries: np.ndarray, upper: float) -> np.ndarray:
+    """The distance from each query to the nearest of points (inf beyond upper), across periodic axes too."""
+    from scipy.spatial import cKDTree
+
     lo = np.array(case.domain.min, float)
     span = np.array(case.domain.max, float) - lo
     # periodic axes wrap at the domain's length; the others at three times it, out of any support's reach
     box = np.where(case.periodic, span, 3.0 * span)
-    inside = np.clip(pos - lo, 0.0, np.nextafter(box, 0.0))
-    tree = cKDTree(inside[~wall], boxsize=box)
-    dist, _ = tree.query(inside[wall], distance_upper_bound=2.0 * case.h)
-    wet[wall] = np.isfinite(dist)
-    return wet
+    tree = cKDTree(np.clip(points - lo, 0.0, np.nextafter(box, 0.0)), boxsize=box)
+    return tree.query(np.clip(queries - lo, 0.0, np.nextafter(box, 0.0)), distance_upper_bound=upper)[0]
+
+
+# the fluid's first row stands about a spacing from the first layer of wall particles serving its face
+STRUCTURE_CLEARANCE = 0.9
+
+
+def check_fluid_clear_of_structure(case: Case, pos: np.ndarray, kind: np.ndarray, side: np.ndarray, rows) -> None:
+    """Fluid closer than STRUCTURE_CLEARANCE dp to a wall particle of the structure serving its face (the same side
+    label) starts too close to its face (a block from the mid-surface of a thick structure): that row creeps
+    through the walls as the structure moves. (Each face's layers overlap the other face's fluid by design: the
+    labels keep those apart.)"""
+    first, count = rows
+    ours = np.zeros(len(pos), bool)
+    ours[first:first + count] = True
+    dp = case.numerics.dp
+    for face in (-1.0, 1.0):
+        walls = ours & (np.sign(side) == face)
+        fluid = (kind == Kind.FLUID) & (np.sign(side) == face)
+        if not walls.any() or not fluid.any():
+            continue
+        gap = float(np.min(_nearest(case, pos[walls], pos[fluid], dp)))
+        if gap < STRUCTURE_CLEARANCE * dp:
+            raise CaseError("fluid.blocks", f"the fluid starts {gap:.3g} m from the structure's wall particles, "
+                                            f"closer than {STRUCTURE_CLEARANCE:g} dp: as the structure moves, "
+                                            f"that row is pushed through them",
+                            f"start the blocks at the structure's faces, half its thickness "
+                            f"({0.5 * structure_thickness(case):g} m) from its mid-surface")
 
 
 def taylor_green_field(case: Case, pos: np.ndarray):
@@ -303,8 +334,10 @@ def build_particles(case: Case) -> ParticleSet:
     if case.bodies:
         fields["body"] = body_numbers(case, n, wall_rows, structure_rows)
     if film_index or structure_rows:
-        moving = reference_polyline(case) if structure_rows else None
+        moving = reference_shape(case) if structure_rows else None
         fields["side"] = initial_sides(case, pos, kind, np.concatenate(wall_side), moving)
+        if structure_rows:
+            check_fluid_clear_of_structure(case, pos, kind, fields["side"], structure_rows)
     return ParticleSet(fields)
 
 

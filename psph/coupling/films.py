@@ -224,20 +224,19 @@ def _check_periodic_reach(case, path: str, w) -> None:
 
 class Films:
     """The films of a case at run time: the fluid's side labels, and the count of particles through a film. The
-    film walls come first (film f for the f-th), then the polyline `moving` (a structure's mid-line, 2D), whose
-    shape `move` changes."""
+    film walls come first (film f for the f-th), then `moving`, a structure's shape (2D its mid-line's points, 3D
+    (nodes, triangles) of its surface), whose nodes `move` moves."""
 
-    def __init__(self, case, moving: np.ndarray | None = None):
+    def __init__(self, case, moving=None):
         walls = [w for _, w in film_walls(case)]
+        extra = [moving] if moving is not None else []
         if case.dim == 2:
-            self.facets = PolylineFilms([film_points(w) for w in walls] + ([moving] if moving is not None else []))
+            self.facets = PolylineFilms([film_points(w) for w in walls] + extra)
         else:
-            if moving is not None:
-                raise NotImplementedError("a structure in a 3D fluid")
             # a film across a periodic axis goes on through its boundaries: no edge there
             lo, hi = case.domain.min, case.domain.max
             planes = [(a, x) for a in range(3) if case.periodic[a] for x in (lo[a], hi[a])]
-            self.facets = TriangleFilms([film_mesh(w) for w in walls], planes)
+            self.facets = TriangleFilms([film_mesh(w) for w in walls] + extra, planes)
         self.period = [(a, case.domain.min[a], case.domain.max[a] - case.domain.min[a])
                        for a in range(case.dim) if case.periodic[a]]
         # a fluid particle must be labelled wherever it can reach the far face's walls, which lie up to their layers'
@@ -252,7 +251,7 @@ class Films:
         self.side_flips = 0
 
     def move(self, points: np.ndarray) -> None:
-        """The moving film's current polyline."""
+        """The moving film's current node positions."""
         self.facets.move_last(points)
 
     def labels(self, pos: np.ndarray, fluid: np.ndarray, side: np.ndarray) -> int:

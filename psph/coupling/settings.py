@@ -8,8 +8,10 @@ from dataclasses import dataclass
 from psph.errors import CaseError
 from psph.schema import spec
 
-# the structure sections a fluid case may hold, and the sections of a structure-only case they become
-STRUCTURE_SECTIONS = ("solid", "solid_numerics")
+# the structure sections a fluid case may hold, and the sections of a structure-only case they become: one
+# structure (a 2D strip, a 3D membrane or wing) and its settings
+STRUCTURE_KINDS = ("solid", "membrane", "wing")
+STRUCTURE_SECTIONS = STRUCTURE_KINDS + ("springs", "flapping", "solid_numerics")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -20,6 +22,10 @@ class Coupling:
     layers: int = spec(3, minimum=1, doc="wall layers on each wetted face (at least a kernel support's)")
 
 
+def has_structure(doc: dict) -> bool:
+    return any(k in doc for k in STRUCTURE_KINDS)
+
+
 def parse_structure(doc: dict, case_info: dict, t_end: float):
     """The structure of a fluid case as the SolidCase a structure-only case of its [solid] and [solid_numerics]
     would be. Its time step is the fluid's (set at every step); until then solid_numerics.dt defaults to t_end.
@@ -27,15 +33,16 @@ def parse_structure(doc: dict, case_info: dict, t_end: float):
     the fluid's step."""
     from psph.solid.config import parse_solid_case
 
-    if "fluid" in doc and "solid" not in doc:
+    if "fluid" in doc and not has_structure(doc):
         extra = [k for k in STRUCTURE_SECTIONS + ("coupling",) if k in doc]
         if extra:
-            raise CaseError(f"[{extra[0]}]", "belongs to a structure in the fluid, and the case has no [solid]",
-                            "add a [solid] table, or remove it")
+            raise CaseError(f"[{extra[0]}]", "belongs to a structure in the fluid, and the case has none",
+                            "add a [solid] (2D) or [membrane] / [wing] (3D) table, or remove it")
         return None
     numerics = dict(doc.get("solid_numerics", {}))
     numerics.setdefault("dt", t_end)
     numerics.setdefault("reuse_tangent", True)   # the fluid's step changes a little every step (psph.solid.integrate)
     sub = {"case": {"name": case_info.get("name", "structure"), "dim": case_info.get("dim", 2)},
-           "solid": doc["solid"], "solid_numerics": numerics, "run": {"t_end": t_end}}
+           **{k: doc[k] for k in STRUCTURE_SECTIONS if k in doc and k != "solid_numerics"},
+           "solid_numerics": numerics, "run": {"t_end": t_end}}
     return parse_solid_case(sub, in_fluid=True)

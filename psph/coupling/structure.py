@@ -25,7 +25,9 @@ import time
 import numpy as np
 from numba import njit
 
-from psph.coupling.films import Layout, lay_out
+from psph.coupling.films import lay_out
+from psph.coupling.surface import place_on_surface, spread_on_surface, surface_layout
+from psph.coupling.triangles import triangle_normals
 from psph.errors import SimulationDiverged
 
 OWNER = 0   # the rank that advances the structure
@@ -43,43 +45,115 @@ def structure_body(case):
     return build_body(case.structure)
 
 
-def faces_of(case) -> tuple:
-    """The faces the fluid wets, as signs of the mid-line's right-hand normal: a strip along +x has its normal
-    along -y, so its top is the -1 face."""
-    return {"both": (-1.0, 1.0), "top": (-1.0,), "bottom": (1.0,)}[case.coupling.faces]
+def faces_of(case, shape=None) -> tuple:
+    """The faces the fluid wets, as signs of the surface's normal: a strip along +x has its right-hand normal along
+    -y, so its top is the -1 face; a 3D surface's top is the side its normal (of the rest shape) points up (+z)."""
+    faces = case.coupling.faces
+    if faces == "both":
+        return (-1.0, 1.0)
+    if case.dim == 2:
+        return {"top": (-1.0,), "bottom": (1.0,)}[faces]
+    nodes, triangles = shape if shape is not None else reference_shape(case)
+    up = 1.0 if triangle_normals(nodes, triangles)[:, 2].sum() >= 0.0 else -1.0
+    return (up,) if faces == "top" else (-up,)
 
 
-def structure_layout(case, points) -> Layout:
-    """The structure's particles along its mid-line `points`: coupling.layers on each wetted face, at least a kernel
-    support's."""
+def structure_layout(case, shape):
+    """The structure's particles on its rest shape (2D: the mid-line's points; 3D: (nodes, triangles)):
+    coupling.layers on each wetted face, at least a kernel support's."""
     from psph.config import wall_layers_for
 
     layers = wall_layers_for(case.h, case.numerics.dp, case.coupling.layers)
-    return lay_out(points, case.numerics.dp, layers, faces_of(case), 0.5 * case.structure.solid.thickness)
+    half = 0.5 * structure_thickness(case)
+    if case.dim == 2:
+        return lay_out(shape, case.numerics.dp, layers, faces_of(case), half)
+    return surface_layout(*shape, case.numerics.dp, layers, faces_of(case, shape), half)
 
 
-def reference_polyline(case) -> np.ndarray:
-    """The mid-line's nodes at rest (read-only: shared by the builders, the films and the counts at start-up)."""
-    return _rest_polyline(case.structure)
+def structure_thickness(case) -> float:
+    """The thickness of the structure's film or strip, m."""
+    st = case.structure
+    if st.solid is not None:
+        return st.solid.thickness
+    return st.membrane.thickness if st.membrane is not None else st.wing.film_thickness
+
+
+def reference_shape(case):
+    """The wetted surface at rest (read-only: shared by the builders, the films and the counts at start-up): 2D,
+    the mid-line's nodes in order; 3D, (nodes, triangles) of the surface."""
+    return _rest_shape(case.structure)
 
 
 @functools.lru_cache(maxsize=4)
-def _rest_polyline(structure) -> np.ndarray:
+def _rest_shape(structure):
     from psph.solid.body import build_body
 
     body = build_body(structure)
-    points = body.node_positions()[strip_chain(body)]
-    points.flags.writeable = False
-    return points
+    if structure.dim == 2:
+        points = body.node_positions()[strip_chain(body)]
+        points.flags.writeable = False
+        return points
+    nodes, triangles = body.node_positions(), np.ascontiguousarray(body.surface().facets, dtype=np.int64)
+    nodes.flags.writeable = triangles.flags.writeable = False
+    return nodes, triangles
+
+
+def place_layout(layout, shape):
+    """(positions, mDBC offsets) of a layout on a shape (2D points; 3D (nodes, triangles))."""
+    return layout.place(shape) if isinstance(shape, np.ndarray) else layout.place(*shape)
 
 
 def structure_particles(case, film_index: int):
     """(positions, mDBC offsets, side labels) of the structure's wall particles at rest, labelled as film
     `film_index`."""
-    points = reference_polyline(case)
-    layout = structure_layout(case, points)
-    pos, off = layout.place(points)
+    shape = reference_shape(case)
+    layout = structure_layout(case, shape)
+    pos, off = place_layout(layout, shape)
     return pos, off, layout.face * (film_index + 1)
+
+
+class Strip:
+    """A 2D structure's wetted shape: the beam's chain of nodes, a polyline film with a thickness."""
+
+    def __init__(self, case, body):
+        self.nodes = strip_chain(body)
+        self.layout = lay = structure_layout(case, body.node_positions()[self.nodes])
+        self._ends = (self.nodes[lay.seg], self.nodes[lay.seg + 1])   # each particle's segment's nodes
+        self._offset = lay.face * lay.mirror   # each particle's mDBC offset along its segment's normal
+
+    def spread(self, points, force, n_nodes: int):
+        """See CoupledStructure.spread: forces and the offsets' moments to the segments' nodes."""
+        lay = self.layout
+        forces, moments = np.zeros((n_nodes, 2)), np.zeros(n_nodes)
+        _spread(points, lay.seg, lay.frac, lay.depth, *self._ends, force, forces, moments)
+        return forces, moments
+
+    def place(self, ps, first: int, points, velocities) -> None:
+        lay = self.layout
+        _place(ps["gid"], first, points, velocities, lay.seg, lay.frac, lay.depth, self._offset, ps["pos"],
+               ps["offset"], ps["vel"])
+
+
+class Surface:
+    """A 3D structure's wetted shape: its surface's triangles over the body's nodes (psph.coupling.surface)."""
+
+    def __init__(self, case, body):
+        self.nodes = np.arange(body.nodes)
+        self.triangles = np.ascontiguousarray(body.surface().facets, dtype=np.int64)
+        self.layout = lay = structure_layout(case, (body.node_positions(), self.triangles))
+        self._offset = lay.face * lay.mirror
+
+    def spread(self, points, force, n_nodes: int):
+        """See CoupledStructure.spread: the forces to the triangles' nodes; no moments (a film's nodes have no
+        rotation to take them)."""
+        forces = np.zeros((n_nodes, 3))
+        spread_on_surface(self.triangles, self.layout.tri, self.layout.bary, force, forces)
+        return forces, None
+
+    def place(self, ps, first: int, points, velocities) -> None:
+        lay = self.layout
+        place_on_surface(ps["gid"], first, points, velocities, self.triangles, lay.tri, lay.bary, lay.depth,
+                         self._offset, ps["pos"], ps["offset"], ps["vel"])
 
 
 class CoupledStructure:
@@ -88,19 +162,17 @@ class CoupledStructure:
     def __init__(self, case, decomposition, first_gid: int):
         self.dec = decomposition
         self.body = structure_body(case)
-        self.chain = strip_chain(self.body)
-        self.layout = structure_layout(case, self.body.node_positions()[self.chain])
+        self.shape = (Strip if case.dim == 2 else Surface)(case, self.body)
+        self.chain = self.shape.nodes   # the body's nodes the shape is made of, in its order
+        self.layout = self.shape.layout
         self.first_gid = first_gid
         self.count = len(self.layout)
         self.dim = case.dim
         self.points = self.body.node_positions()[self.chain]
-        self.rest = self.points.copy()   # the mid-line at rest, which a restore leaves as it is
+        self.rest = self.points.copy()   # the shape at rest, which a restore leaves as it is
         self.velocities = self.body.node_velocities()[self.chain]
         self.nodal_forces = np.zeros((self.body.nodes, self.dim))
-        self.nodal_moments = np.zeros(self.body.nodes)
-        lay = self.layout
-        self._ends = (self.chain[lay.seg], self.chain[lay.seg + 1])   # each particle's segment's nodes
-        self._offset = lay.face * lay.mirror   # each particle's mDBC offset along its segment's normal
+        self.nodal_moments = np.zeros(self.body.nodes) if case.dim == 2 else None
         # wall seconds of the coupling's parts (this rank): the gather and broadcast (with, off the owner, the wait
         # for its step), the owner's structure step, and the placing of the particles after it
         self.seconds = {"exchange": 0.0, "structure_step": 0.0, "placement": 0.0}
@@ -113,12 +185,7 @@ class CoupledStructure:
         segment's two nodes with the linear shape functions' weights (which keeps the total and its moment about any
         point, as applied at the mid-line), and the moment of its offset from the mid-line, depth n x F, to the
         same nodes' rotations with the same weights (so the total moment is the particles')."""
-        lay = self.layout
-        forces = np.zeros((self.body.nodes, self.dim))
-        moments = np.zeros(self.body.nodes)
-        _spread(self.points, lay.seg, lay.frac, lay.depth, *self._ends, np.ascontiguousarray(force, dtype=float),
-                forces, moments)
-        return forces, moments
+        return self.shape.spread(self.points, np.ascontiguousarray(force, dtype=float), self.body.nodes)
 
     def exchange(self, forces, t: float, dt: float) -> None:
         """Collective: gather the fluid's forces on the structure's particles (a BodyPairForces of this rank's
@@ -159,9 +226,7 @@ class CoupledStructure:
     def place(self, ps) -> None:
         """Put this rank's structure particles on the current mid-line: positions, velocities, mDBC offsets."""
         t0 = time.perf_counter()
-        lay = self.layout
-        _place(ps["gid"], self.first_gid, self.points, self.velocities, lay.seg, lay.frac, lay.depth, self._offset,
-               ps["pos"], ps["offset"], ps["vel"])
+        self.shape.place(ps, self.first_gid, self.points, self.velocities)
         self.seconds["placement"] += time.perf_counter() - t0
 
     # ---- checkpoints ----

@@ -6,9 +6,10 @@ for a structure). Its normal per triangle is the right-hand rule of the corner o
 film point lies on an open edge (or a corner of one) is beyond the film's edge (psph.coupling.films).
 
 The wall particles are laid on the film's plane at rest, on a lattice of about dp along two in-plane axes (the
-first edge's direction and the normal's cross product with it), centred in the polygon's bounding rectangle so that
-a rectangle's outermost particles sit half a spacing inside its edges, as the 2D films' do at their ends. Each keeps
-its triangle and barycentric coordinates, so that it follows the mesh when the mesh moves.
+global x axis projected on the plane, or y; and the normal's cross product with it), centred in the polygon's
+bounding rectangle so that a rectangle's outermost particles sit half a spacing inside its edges, as the 2D films'
+do at their ends. Each keeps its triangle and barycentric coordinates, so that it follows the mesh when the mesh
+moves.
 """
 
 from __future__ import annotations
@@ -104,8 +105,7 @@ def lay_out_flat(nodes, triangles, dp: float, layers: int, faces=(-1.0, 1.0),
     s (half_thickness - (j + 1/2) dp) along the normal, as psph.coupling.polylines.lay_out does in 2D."""
     nodes = np.asarray(nodes, float)
     normal = triangle_normals(nodes, triangles[:1])[0]
-    e1 = nodes[triangles[0, 1]] - nodes[triangles[0, 0]]
-    e1 /= np.linalg.norm(e1)
+    e1 = in_plane_axis(normal)
     e2 = np.cross(normal, e1)
     plane = (nodes - nodes[0]) @ np.column_stack([e1, e2])       # (k, 2) in-plane coordinates
     lo, hi = plane.min(axis=0), plane.max(axis=0)
@@ -120,6 +120,16 @@ def lay_out_flat(nodes, triangles, dp: float, layers: int, faces=(-1.0, 1.0),
     inward = np.repeat([(j + 0.5) * dp for _, j in rows], len(tri))
     return TriangleLayout(tri=np.tile(tri, len(rows)), bary=np.tile(bary, (len(rows), 1)),
                           depth=face * (half_thickness - inward), face=face, mirror=2.0 * inward)
+
+
+def in_plane_axis(normal: np.ndarray) -> np.ndarray:
+    """The lattice's first axis in a plane: the global x axis projected on it, or y where x is its normal (so that
+    a film's lattice lines up with the fluid's wherever the plane allows)."""
+    for axis in np.eye(3)[:2]:
+        e = axis - (axis @ normal) * normal
+        if np.linalg.norm(e) > 0.1:
+            return e / np.linalg.norm(e)
+    raise AssertionError("unreachable: x and y cannot both be normal to a plane")
 
 
 def _locate(plane: np.ndarray, triangles: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -239,6 +249,12 @@ class TriangleFilms:
         self.tri_film = np.concatenate(film)
         counts = np.cumsum([0] + [len(t) for _, t in meshes])
         self.film_tris = np.column_stack([counts[:-1], counts[1:]]).astype(np.int64)
+        self.last, self.last_triangles = slice(int(counts[-2]), None), meshes[-1][1]
+
+    def move_last(self, nodes: np.ndarray) -> None:
+        """The last film's current node positions (its triangles stay)."""
+        self.corners[self.last] = nodes[self.last_triangles]
+        self.normals[self.last] = triangle_normals(nodes, self.last_triangles)
 
     def labels(self, pos, fluid, reach: float, side) -> int:
         return _triangle_sides(pos, fluid, self.corners, self.normals, self.edge_open, self.corner_open, self.tri_film,

@@ -62,7 +62,7 @@ class Membrane:
     density: float = spec(1000.0, positive=True, doc="kg/m^3 (lumped masses; no effect on a static analysis)")
     youngs_modulus: float = spec(positive=True, doc="Pa")
     poisson_ratio: float = spec(minimum=0.0, maximum=0.499, doc="Poisson ratio (plane stress)")
-    pressure: float = spec(positive=True, doc="uniform pressure, Pa")
+    pressure: float = spec(0.0, minimum=0.0, doc="uniform pressure, Pa (in a fluid case the fluid's load comes on top)")
     pressure_load: str = spec("dead", choices=("dead", "follower"),
                               doc="dead: along z on the reference area (the load of Foppl's and Hencky's theory); "
                                   "follower: normal to the deformed film (a gas pressure)")
@@ -204,6 +204,8 @@ def _validate(case: SolidCase, in_fluid: bool = False) -> None:
     {"solid": _validate_strip, "membrane": _validate_membrane, "wing": _validate_wing}[kind](case)
     if kind == "solid" and not in_fluid:
         _validate_strip_load(case.solid)
+    if kind == "membrane" and not in_fluid:
+        _validate_membrane_alone(case)
     _validate_numerics(case)
     _validate_reference(case)
 
@@ -296,6 +298,12 @@ def _validate_membrane(case: SolidCase) -> None:
     if m.thickness >= 0.1 * m.size:
         raise CaseError("membrane.thickness", f"{m.thickness} m is not thin beside the size {m.size} m",
                         "a membrane is thinner than a tenth of its half side or radius")
+
+
+def _validate_membrane_alone(case: SolidCase) -> None:
+    """A membrane on its own is a static equilibrium under its pressure (in a fluid, the fluid loads it in time)."""
+    if case.membrane.pressure <= 0.0:
+        raise CaseError("membrane.pressure", "a membrane on its own needs a load", "set membrane.pressure > 0")
     if case.solid_numerics.analysis != "static":
         raise CaseError("solid_numerics.analysis", "a membrane case is a static equilibrium",
                         "set solid_numerics.analysis = 'static'")

@@ -543,6 +543,7 @@ OBSERVER_MODULES = {"channel": ("channel", "ChannelObserver"), "wind_tunnel": ("
                     "turek_hron_cfd": ("turek_hron_cfd", "TurekHronCfdObserver"),
                     "thin_plate": ("thin_plate", "ThinPlateObserver"),
                     "elastic_plate": ("elastic_plate", "ElasticPlateObserver"),
+                    "membrane_column": ("membrane_column", "MembraneColumnObserver"),
                     "elastic_gate": ("elastic_gate", "ElasticGateObserver"),
                     "turek_hron_fsi": ("turek_hron_fsi", "TurekHronFsiObserver")}
 

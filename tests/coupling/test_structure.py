@@ -35,7 +35,7 @@ from psph.cases import builtin_cases
 from psph.cases.build import build_particles, count_particles, structure_first_gid
 from psph.config import apply_overrides, load_toml, parse_case
 from psph.coupling.films import film_normals
-from psph.coupling.structure import CoupledStructure, faces_of, reference_polyline, structure_body
+from psph.coupling.structure import CoupledStructure, faces_of, reference_shape, structure_body
 from psph.decomposition.slabs import Decomposition
 from psph.errors import CaseError, SimulationDiverged
 from psph.forces import BodyForces
@@ -82,7 +82,7 @@ def test_the_built_structure_particles_are_the_layout_on_the_reference_mid_line(
     rows = np.flatnonzero(ps["gid"] >= first)
     rows = rows[np.argsort(ps["gid"][rows])]
     assert len(rows) == st.count and np.array_equal(ps["gid"][rows], first + np.arange(st.count))
-    points = reference_polyline(case)
+    points = reference_shape(case)
     assert np.array_equal(points, st.points)
     pos, off = lay.place(points)
     np.testing.assert_array_equal(ps["pos"][rows], pos)
@@ -371,8 +371,8 @@ BOX_PLATE = 'open_sides = ["-y", "+y"]'
 BAD = {
     "solid-without-coupling": (without(PLATE, "coupling"), ["[coupling]:", "missing section"]),
     "coupling-without-solid": (without(without(PLATE, "solid"), "solid_numerics"),
-                               ["[coupling]:", "no [solid]"]),
-    "solid-numerics-without-solid": (without(PLATE, "solid"), ["[solid_numerics]:", "no [solid]"]),
+                               ["[coupling]:", "the case has none", "[membrane]"]),
+    "solid-numerics-without-solid": (without(PLATE, "solid"), ["[solid_numerics]:", "the case has none"]),
     "coupling-body-not-a-body": (PLATE.replace('body = "plate"', 'body = "plat"').replace(
         BOX_PLATE, BOX_PLATE + '\nbody = "plate"'), ["coupling.body:", "'plat' is not a body", "'plate'"]),
     "coupling-body-a-walls": (PLATE.replace(BOX_PLATE, BOX_PLATE + '\nbody = "plate"'),

@@ -168,3 +168,23 @@ def test_a_structure_failure_stops_both_ranks(tmp_path):
     assert 0.0 < cut < 1.0, cut   # through the plate: both ranks own particles of it
     with h5py.File(out / "last_good.h5") as f:   # written collectively after the failure
         assert f.attrs["step"] == 0 and "structure" in f
+
+
+def test_a_3d_membrane_in_water_agrees_on_one_and_two_ranks(tmp_path):
+    """membrane-hydrostatic-3d (dp = 0.01, periodic in x and y) cut along x, through the film: 60 steps (0.012 s,
+    the film's centre 0.1 mm down) on 1 and 2 ranks agree to the bit; both ranks own particles of the film and of
+    the water on it, and the owner rank gathers the forces from both."""
+    runs = []
+    for ranks in (1, 2):
+        out = tmp_path / f"n{ranks}"
+        r = subprocess.run(psph_command("membrane-hydrostatic-3d", "--steps", 60, "--out", out, *QUIET,
+                                        "--set", "domain.slab_axis=0", "--set", "run.output_interval=0.005",
+                                        ranks=ranks), capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        runs.append(out)
+    state, structure = assert_same_runs(*runs, "3D membrane", steps=60)
+    cut = float(re.findall(r"bounds \[(.*)\]", (runs[1] / "log.txt").read_text())[0])
+    film = state["body"] == 1
+    x = state["pos"][film, 0]
+    assert (x < cut).sum() > 100 and (x >= cut).sum() > 100, cut
+    assert structure["u"].reshape(-1, 3)[:, 2].min() < -5e-5   # the film sags under the water

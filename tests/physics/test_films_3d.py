@@ -117,7 +117,7 @@ def test_film_particles_are_two_faces_of_layers_mirrored_across_the_plane(shape)
     for s in (-1.0, 1.0):
         for m in range(layers):
             mine = flat[(side == s) & (layer == m)]
-            key = mine[np.lexsort(mine.T)]
+            key = mine[np.lexsort(np.round(mine, 9).T)]   # rounded: the layers differ in the last bits
             if stations is None:
                 stations = key
             np.testing.assert_allclose(key, stations, rtol=0, atol=1e-12)

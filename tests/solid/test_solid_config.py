@@ -45,7 +45,7 @@ def test_builtin_3d_cases_parse(name, structure):
     ("membrane-square", {"membrane": {"thickness": 0.2}}, "membrane.thickness: 0.2 m is not thin"),
     ("membrane-square", {"membrane": {"shape": "sqare"}}, "did you mean 'square'?"),
     ("membrane-square", {"membrane": {"elements": 1}}, "membrane.elements: must be at least 2"),
-    ("membrane-square", {"membrane": {"pressure": -1.0}}, "membrane.pressure: must be positive"),
+    ("membrane-square", {"membrane": {"pressure": -1.0}}, "membrane.pressure: must be at least 0"),
     ("membrane-square", {"membrane": {"pressure_load": "gas"}}, "membrane.pressure_load: 'gas' is not one of"),
     ("membrane-square", {"solid_numerics": {"analysis": "dynamic", "dt": 0.1}, "run": {"t_end": 1.0}},
      "solid_numerics.analysis: a membrane case is a static equilibrium"),
