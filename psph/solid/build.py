@@ -72,6 +72,13 @@ class FEModel:
                 "load_potential": -float(s.dead_load @ state.u), "dissipated": state.dissipated,
                 "boundary_work": state.boundary_work}
 
+    def support_force(self, state) -> np.ndarray:
+        """The force (dim,) the structure exerts on its supports (on a driven wing: on its root, as a force balance
+        there measures it): minus the sum of the supports' reactions along each axis (rotations left out)."""
+        s = self.structure
+        component = s.fixed % s.dofs_per_node
+        return -np.array([state.reaction[component == a].sum() for a in range(s.dim)])
+
     def mesh(self, state):
         s = self.structure
         disp = s.displacements(state.u)

@@ -172,6 +172,12 @@ class Newmark:
             self._lu = None   # converging slowly: the kept tangent has aged
         return iterations
 
+    @property
+    def reaction(self) -> np.ndarray:
+        """The supports' forces on the structure at its constrained dofs (structure.fixed), at the current step: the
+        balance M a + (1 + alpha) r_new - alpha r_old there (a reaction, or the drive's force on a driven root)."""
+        return self._reaction
+
     def kinetic_energy(self) -> float:
         return 0.5 * float(self.s.mass @ (self.v * self.v))
 

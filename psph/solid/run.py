@@ -3,8 +3,9 @@
 Writes into the output directory: case.toml, log.txt, timeseries.csv (the tracked point's displacement and the
 energies), snapshots/solid_NNNN.vtu with solid.pvd (ParaView), tip_displacement.png and summary.json. The
 tracked point is the strip's tip, the membrane's centre or the wing tip (for a driven wing: its deflection from
-where the rigid drive would hold it). The energy balance, kinetic + strain + load potential + damping work -
-work of the supports and the drive, is the total_energy column.
+where the rigid drive would hold it); a driven wing's time history adds the force on its root (root_fx, _fy,
+_fz: minus the drive's reaction, what a force balance at the root measures). The energy balance, kinetic +
+strain + load potential + damping work - work of the supports and the drive, is the total_energy column.
 """
 
 from __future__ import annotations
@@ -45,8 +46,10 @@ class SolidRun:
         n = case.solid_numerics
         self.newton = newton_settings(n)
         self.axes = "xyz"[: case.dim]
+        # a driven wing in a time history: the force on its root, which a force balance there measures
+        self.root = case.flapping is not None and n.analysis == "dynamic" and hasattr(self.model, "support_force")
         self.columns = ("step", "time", *(f"u{a}_tip" for a in self.axes), *ENERGIES, "total_energy",
-                        "newton_iterations")
+                        "newton_iterations", *(f"root_f{a}" for a in self.axes if self.root))
         self.times, self.tips, self.snapshots = [], [], []
         self.energy = []
         self.state = None
@@ -134,8 +137,9 @@ class SolidRun:
         self.times.append(state.t)
         self.tips.append(tip)
         self.energy.append((e["kinetic_energy"], e["strain_energy"], total, e["boundary_work"]))
+        root = {f"root_f{a}": float(f) for a, f in zip(self.axes, self.model.support_force(state))} if self.root else {}
         self.series.write({"step": step, "time": state.t, **{f"u{a}_tip": float(x) for a, x in zip(self.axes, tip)},
-                           **e, "total_energy": total, "newton_iterations": its})
+                           **e, "total_energy": total, "newton_iterations": its, **root})
 
     def _snapshot(self, state):
         if not self.case.run.vtu:
