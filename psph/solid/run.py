@@ -50,7 +50,7 @@ class SolidRun:
         self.root = case.flapping is not None and n.analysis == "dynamic" and hasattr(self.model, "support_force")
         self.columns = ("step", "time", *(f"u{a}_tip" for a in self.axes), *ENERGIES, "total_energy",
                         "newton_iterations", *(f"root_f{a}" for a in self.axes if self.root))
-        self.times, self.tips, self.snapshots = [], [], []
+        self.times, self.tips, self.snapshots, self.root_forces = [], [], [], []
         self.energy = []
         self.state = None
 
@@ -137,7 +137,11 @@ class SolidRun:
         self.times.append(state.t)
         self.tips.append(tip)
         self.energy.append((e["kinetic_energy"], e["strain_energy"], total, e["boundary_work"]))
-        root = {f"root_f{a}": float(f) for a, f in zip(self.axes, self.model.support_force(state))} if self.root else {}
+        root = {}
+        if self.root:
+            force = self.model.support_force(state)
+            self.root_forces.append(force)
+            root = {f"root_f{a}": float(f) for a, f in zip(self.axes, force)}
         self.series.write({"step": step, "time": state.t, **{f"u{a}_tip": float(x) for a, x in zip(self.axes, tip)},
                            **e, "total_energy": total, "newton_iterations": its, **root})
 
@@ -161,6 +165,8 @@ class SolidRun:
             if np.any(e[:, 3]):   # a drive did work: the balance against it
                 m["peak_boundary_work_j"] = float(np.abs(e[:, 3]).max())
                 m["energy_drift_over_peak_boundary_work"] = drift / float(np.abs(e[:, 3]).max())
+        if self.root_forces:
+            m.update(root_force_metrics(np.array(self.times), np.array(self.root_forces), self.case.flapping.frequency))
         return m
 
     def _summary(self, status, message, wall, steps, metrics) -> dict:
@@ -174,9 +180,12 @@ class SolidRun:
                 "psph_version": __version__, "python": sys.version.split()[0]}
 
     def _plot(self):
-        """Tip displacement against time (and the reference history for CSM3)."""
+        """Tip displacement against time (and the reference history for CSM3); a driven wing's root force."""
         if len(self.times) < 2:
             return
+        if self.root_forces:
+            plot_root_force(self.out / "root_force.png", np.array(self.times), np.array(self.root_forces),
+                            self.case.flapping.frequency, self.case.case.name)
         from psph.io.pictures import pyplot
 
         plt = pyplot()
@@ -200,3 +209,46 @@ class SolidRun:
         fig.tight_layout()
         fig.savefig(self.out / "tip_displacement.png", dpi=110)
         plt.close(fig)
+
+
+ROOT_FILTER_HARMONICS = 5   # the root force's low-pass cut-off, in multiples of the flapping frequency
+
+
+def root_force_metrics(times, forces, frequency: float) -> dict:
+    """The root force's mean over the last whole periods (zero in vacuo once the start has passed: the wing's
+    momentum is periodic) and the peak of its filtered magnitude there; {} without a whole period."""
+    from psph.analysis.flapping import low_pass, period_window, window_mean
+
+    window = period_window(times, frequency)
+    if window is None:
+        return {}
+    start, end, count = window
+    inside = (times >= start) & (times <= end)
+    filtered = np.column_stack([low_pass(times, f, ROOT_FILTER_HARMONICS * frequency) for f in forces.T])
+    out = {"root_force_periods": count}
+    for a, f in zip("xyz", forces.T):
+        out[f"root_force_mean_{a}"] = window_mean(times, f, start, end)
+    out["root_force_peak"] = float(np.linalg.norm(filtered[inside], axis=1).max())
+    return out
+
+
+def plot_root_force(path, times, forces, frequency: float, title: str) -> None:
+    """The root force's components against the stroke phase t f: raw (thin) and low-pass filtered."""
+    from psph.analysis.flapping import low_pass
+    from psph.io.pictures import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    phase = times * frequency
+    for a, f, colour in zip("xyz", forces.T, ("C0", "C1", "C2")):
+        ax.plot(phase, f, color=colour, lw=0.6, alpha=0.5)
+        ax.plot(phase, low_pass(times, f, ROOT_FILTER_HARMONICS * frequency), color=colour, lw=1.5,
+                label=f"F_{a} (filtered at {ROOT_FILTER_HARMONICS} f)")
+    ax.set_xlabel("stroke phase t f (periods)")
+    ax.set_ylabel("force on the root (N)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"{title}: the root's force balance (thin: raw)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

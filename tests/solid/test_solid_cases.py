@@ -143,6 +143,21 @@ def test_wing_flap_dry_writes_the_deformed_wing(tmp_path):
     assert np.abs(last.points - first.points).max() > 1e-3   # the drive has swung the wing
     rows = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
     assert len(rows) == 6 and np.abs(rows["uz_tip"][-1]) > 0
+    # the force on the root: the rigid drive's -M a_cm is 0.119 N along y at the start (the centripetal pull of the
+    # 1.1 g wing); the flexible wing's step-to-step ringing (0.04 to 0.20 N, the trapezoidal rule) averages near it
+    assert 0.09 < np.mean(rows["root_fy"][1:]) < 0.16
+
+
+def test_wing_flap_dry_reports_the_root_force_over_the_period(tmp_path):
+    """A whole period on a coarse mesh (element_size 0.02): the root force's mean over the period is zero but for
+    the start (the wing's momentum comes back), measured 0.4 % of its peak (0.19 N) at the case's mesh; asserted
+    3 %; its history goes to root_force.png."""
+    s, out = summary_of(tmp_path, "wing-flap-dry", "--set", "wing.element_size=0.02", "--set", "run.vtu=false")
+    m = s["metrics"]
+    assert m["root_force_periods"] == 1 and 0.1 < m["root_force_peak"] < 0.4
+    mean = np.array([m[f"root_force_mean_{a}"] for a in "xyz"])
+    assert np.linalg.norm(mean) < 0.03 * m["root_force_peak"], mean
+    assert (out / "root_force.png").stat().st_size > 10_000
 
 
 @pytest.mark.parametrize("case, args, message", [
