@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
 from psph.cases.disk import DiskLattice, disk_covers, disk_lattice, disk_surface
 from psph.config import Block, Case, Wall, box_wall_extent, disk_box, wall_layers_for
+from psph.coupling.clearance import too_close
 from psph.coupling.films import film_particle_count, film_particles, film_walls, initial_sides
 from psph.coupling.structure import reference_shape, structure_layout, structure_particles, structure_thickness
-from psph.errors import CaseError
 from psph.kinds import KIND_DTYPE, Kind
 from psph.zones.geometry import build_order, imposed_velocity, zone_geometries
 from psph.particles import ParticleSet
@@ -142,12 +143,15 @@ def _disks_covering(case: Case, block: Block) -> list[DiskLattice]:
 
 
 def fluid_lattice(case: Case, block: Block) -> np.ndarray:
-    """A fluid block's lattice points, less those of disk walls it covers (the disks take their places)."""
+    """A fluid block's lattice points, less those of disk walls it covers (the disks take their places) and those
+    a structure's faces leave no room for (psph.coupling.clearance)."""
     dp = case.numerics.dp
     pts = lattice(block.min, block.max, dp)
     keep = np.ones(len(pts), bool)
     for d in _disks_covering(case, block):
         keep &= ~d.covered(block.min, _shape(block.min, block.max, dp))
+    if case.structure is not None:
+        keep &= ~too_close(pts, reference_shape(case), 0.5 * structure_thickness(case), dp)
     return pts[keep]
 
 
@@ -208,33 +212,6 @@ def _nearest(case: Case, points: np.ndarray, queries: np.ndarray, upper: float) 
     box = np.where(case.periodic, span, 3.0 * span)
     tree = cKDTree(np.clip(points - lo, 0.0, np.nextafter(box, 0.0)), boxsize=box)
     return tree.query(np.clip(queries - lo, 0.0, np.nextafter(box, 0.0)), distance_upper_bound=upper)[0]
-
-
-# the fluid's first row stands about a spacing from the first layer of wall particles serving its face
-STRUCTURE_CLEARANCE = 0.9
-
-
-def check_fluid_clear_of_structure(case: Case, pos: np.ndarray, kind: np.ndarray, side: np.ndarray, rows) -> None:
-    """Fluid closer than STRUCTURE_CLEARANCE dp to a wall particle of the structure serving its face (the same side
-    label) starts too close to its face (a block from the mid-surface of a thick structure): that row creeps
-    through the walls as the structure moves. (Each face's layers overlap the other face's fluid by design: the
-    labels keep those apart.)"""
-    first, count = rows
-    ours = np.zeros(len(pos), bool)
-    ours[first:first + count] = True
-    dp = case.numerics.dp
-    for face in (-1.0, 1.0):
-        walls = ours & (np.sign(side) == face)
-        fluid = (kind == Kind.FLUID) & (np.sign(side) == face)
-        if not walls.any() or not fluid.any():
-            continue
-        gap = float(np.min(_nearest(case, pos[walls], pos[fluid], dp)))
-        if gap < STRUCTURE_CLEARANCE * dp:
-            raise CaseError("fluid.blocks", f"the fluid starts {gap:.3g} m from the structure's wall particles, "
-                                            f"closer than {STRUCTURE_CLEARANCE:g} dp: as the structure moves, "
-                                            f"that row is pushed through them",
-                            f"start the blocks at the structure's faces, half its thickness "
-                            f"({0.5 * structure_thickness(case):g} m) from its mid-surface")
 
 
 def taylor_green_field(case: Case, pos: np.ndarray):
@@ -336,8 +313,6 @@ def build_particles(case: Case) -> ParticleSet:
     if film_index or structure_rows:
         moving = reference_shape(case) if structure_rows else None
         fields["side"] = initial_sides(case, pos, kind, np.concatenate(wall_side), moving)
-        if structure_rows:
-            check_fluid_clear_of_structure(case, pos, kind, fields["side"], structure_rows)
     return ParticleSet(fields)
 
 
@@ -355,11 +330,19 @@ def body_numbers(case: Case, n: int, wall_rows, structure_rows=None) -> np.ndarr
 
 def structure_first_gid(case: Case) -> int:
     """The global id of the structure's first wall particle: the fluid's and the walls' come before it."""
+    return _fluid_count(case) + sum(count_wall_particles(case, w) for w in case.walls)
+
+
+@functools.lru_cache(maxsize=4)
+def _fluid_count(case: Case) -> int:
+    """The fluid particles the blocks make: counted from the lattices, but where a structure's faces carve room
+    out of them (built then: the carving needs the points)."""
+    if case.structure is not None:
+        return sum(len(fluid_lattice(case, b)) for b in case.fluid.blocks)
     dp = case.numerics.dp
     fluid = sum(lattice_count(b.min, b.max, dp) for b in case.fluid.blocks)
-    fluid -= sum(d.covered_count(b.min, _shape(b.min, b.max, dp)) for b in case.fluid.blocks
-                 for d in _disks_covering(case, b))
-    return fluid + sum(count_wall_particles(case, w) for w in case.walls)
+    return fluid - sum(d.covered_count(b.min, _shape(b.min, b.max, dp)) for b in case.fluid.blocks
+                       for d in _disks_covering(case, b))
 
 
 def wall_motion(case: Case, t: float):

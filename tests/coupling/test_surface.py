@@ -76,16 +76,35 @@ def test_spread_keeps_the_total_force():
     assert nodal[:, 2].sum() == pytest.approx(-st.count, rel=1e-12)
 
 
-def test_fluid_started_against_a_thick_film_is_refused_with_the_fix():
-    """A block from the film's mid-surface puts the first row 0.8 dp from its walls (the film is 0.4 dp thick):
-    refused, naming the blocks and the face to start from; from the face it builds."""
-    from psph.errors import CaseError
+def test_no_fluid_starts_within_half_a_spacing_of_the_films_face():
+    """The case's block starts at the film's top face (t/2 = 0.2 dp above its mid-surface): its first row, half a
+    spacing off the face, stays fluid. A block from the mid-surface would put that row 0.3 dp off the face, 0.8 dp
+    from the film's first layer, where it crept through the walls as the film sagged: those points are left out
+    (one row of 20 x 20), the rest a spacing and more from the walls."""
+    from scipy.spatial import cKDTree
 
+    from psph.kinds import Kind
+
+    case = parse_case(load_toml(CASE))
+    full = build_particles(case)
+    assert np.count_nonzero(full["kind"] == Kind.FLUID) == 20 * 20 * 20 == case_fluid_points(case)
     doc = load_toml(CASE)
     doc["fluid"]["blocks"][0]["min"][2] = 0.0
-    with pytest.raises(CaseError, match=r"fluid\.blocks: the fluid starts 0\.008 m .*half its thickness \(0\.002 m\)"):
-        build_particles(parse_case(doc))
-    assert len(build_particles(parse_case(load_toml(CASE)))) == count_particles(parse_case(load_toml(CASE)))
+    doc["fluid"]["blocks"][0]["max"][2] = 0.2
+    from_mid = parse_case(doc)
+    ps = build_particles(from_mid)
+    fluid = ps["kind"] == Kind.FLUID
+    assert np.count_nonzero(fluid) == 20 * 20 * 19 and len(ps) == count_particles(from_mid)
+    assert ps["pos"][fluid, 2].min() == pytest.approx(0.015)
+    _, st = coupled()
+    walls = (ps["gid"] >= st.first_gid) & (ps["gid"] < st.first_gid + st.count)
+    assert cKDTree(ps["pos"][walls]).query(ps["pos"][fluid])[0].min() >= 0.0179
+
+
+def case_fluid_points(case) -> int:
+    from psph.cases.build import lattice_count
+
+    return sum(lattice_count(b.min, b.max, case.numerics.dp) for b in case.fluid.blocks)
 
 
 @pytest.mark.slow
