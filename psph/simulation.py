@@ -245,13 +245,15 @@ class Simulation:
                                  nm.background_pressure, p, c)
         stem = f"snap_{self.snap_index:05d}"
         attrs = dict(time=self.t, step=self.step_index, dim=self.case.dim, case_name=self.case.case.name)
-        hdf5.write_snapshot(self.out / "snapshots" / f"{stem}.h5", g, attrs, extra={"pressure": p})
+        # with films: each particle's side label (which face's water it is, psph.coupling.films)
+        sides = {"side": g["side"]} if "side" in g else {}
+        hdf5.write_snapshot(self.out / "snapshots" / f"{stem}.h5", g, attrs, extra={"pressure": p, **sides})
         self.pictures.keep(self.snap_index, self.t, g, p)
         if self.case.run.vtu:
             rel = f"snapshots/{stem}.vtu"
             paraview.write_vtu(self.out / rel, g, {"velocity": g["vel"], "density": g["rho"], "pressure": p,
                                                    "kind": g["kind"].astype(np.int32),
-                                                   "id": g["gid"].astype(np.int64)})
+                                                   "id": g["gid"].astype(np.int64), **sides})
             self.pvd_entries.append((self.t, rel))
             paraview.write_pvd(self.out / "particles.pvd", self.pvd_entries)
         self.snap_index += 1

@@ -437,3 +437,26 @@ def test_bad_films_are_named_in_one_line(name):
     assert message.startswith(fragments[0]), message
     for f in fragments:
         assert f in message, (f, message)
+
+
+def test_snapshots_hold_the_side_labels(tmp_path):
+    """Five steps of thin-plate-hydrostatic at dp = 0.02: the snapshots (HDF5 and VTU) carry each particle's side
+    label: near the film the deep water's -1 and the shallow water's +1, far from it 0; the film's walls +-1."""
+    import h5py
+    import meshio
+
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "psph", "thin-plate-hydrostatic", "--dp", "0.02", "--steps", "5",
+                        "--out", str(out), "--quiet", "--threads", "1", "--set", "run.pictures=false"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    with h5py.File(out / "snapshots" / "snap_00001.h5") as f:
+        g = f["particles"]
+        side, kind, x = g["side"][()], g["kind"][()], g["pos"][()][:, 0]
+    fluid = kind == Kind.FLUID
+    near = np.abs(x - 0.4) < 0.05   # the film at x = 0.4; far from it the label is 0
+    assert set(np.unique(side[fluid & near & (x < 0.4)])) == {-1.0}
+    assert set(np.unique(side[fluid & near & (x > 0.4)])) == {1.0} and set(np.unique(side[fluid & (x < 0.1)])) == {0.0}
+    assert {-1.0, 1.0} <= set(np.unique(side[kind == Kind.WALL]))
+    vtu = meshio.read(out / "snapshots" / "snap_00001.vtu")
+    np.testing.assert_array_equal(np.asarray(vtu.point_data["side"]).ravel(), side)
