@@ -13,7 +13,7 @@ import numpy as np
 
 from psph.kinds import Kind
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN, Observer, _lattice_box
+from psph.validation.observers import NAN, Observer, _lattice_box, late_part
 
 STEADY_WINDOW = 0.5
 
@@ -58,7 +58,7 @@ class ElasticPlateObserver(Observer):
         out = {"particles_below_plate": float(below)}
         times, w = self.series("t"), self.series("mid_deflection")
         if len(times) >= 4:
-            late = times >= times[-1] - STEADY_WINDOW * (times[-1] - times[0])
+            late = late_part(times, STEADY_WINDOW)
             mean, ref = float(np.mean(w[late])), self.analytic_deflection()
             out.update(mid_deflection=mean, analytic_deflection=ref, deflection_error=abs(mean - ref) / abs(ref))
         return out

@@ -16,7 +16,7 @@ import numpy as np
 
 from psph.kinds import Kind
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN, Observer, _lattice_box
+from psph.validation.observers import NAN, Observer, _lattice_box, late_part
 
 STEADY_WINDOW = 0.5
 
@@ -55,7 +55,7 @@ class MembraneColumnObserver(Observer):
         out = {"particles_below_film": float(np.count_nonzero(side[fluid] < 0.0))}
         times, w = self.series("t"), self.series("centre_sag")
         if len(times) >= 4:
-            late = times >= times[-1] - STEADY_WINDOW * (times[-1] - times[0])
+            late = late_part(times, STEADY_WINDOW)
             mean, ref = float(np.mean(w[late])), self.dry_sag()
             out.update(centre_sag=mean, dry_centre_sag=ref, sag_error=abs(mean - ref) / abs(ref))
         return out

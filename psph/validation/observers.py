@@ -48,6 +48,11 @@ def _tait_pressure(rho, rho0, c0, gamma):
     return c0 * c0 * rho0 / gamma * (np.power(np.asarray(rho, dtype=float) / rho0, gamma) - 1.0)
 
 
+def late_part(times: np.ndarray, fraction: float) -> np.ndarray:
+    """Which rows of a history lie in its last `fraction` of time (the steady part a metric averages)."""
+    return times >= times[-1] - fraction * (times[-1] - times[0])
+
+
 def _lattice_box(blocks, dp):
     """Lower and upper edges of the particle lattices filling the blocks: min + max(round(extent/dp), 1) dp."""
     lo = np.array([b.min for b in blocks], dtype=float)

@@ -16,7 +16,7 @@ import numpy as np
 from psph.coupling.films import Films, film_points, film_walls
 from psph.kinds import Kind
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN, BodyLoadObserver, _lattice_box, _tait_pressure
+from psph.validation.observers import NAN, BodyLoadObserver, _lattice_box, _tait_pressure, late_part
 
 STEADY_WINDOW = 0.5   # the last half of the run is averaged: the start's acoustic ringing left out
 
@@ -62,7 +62,7 @@ class ThinPlateObserver(BodyLoadObserver):
         times, fx, _ = self.history()
         ref = self.reference_force()
         if len(times) >= 4:
-            late = times >= times[-1] - STEADY_WINDOW * (times[-1] - times[0])
+            late = late_part(times, STEADY_WINDOW)
             mean = float(np.mean(fx[late]))
             out.update(reference_fx=ref, mean_fx=mean, force_error=abs(mean - ref) / abs(ref))
         for side, name in ((-1.0, "minus"), (1.0, "plus")):

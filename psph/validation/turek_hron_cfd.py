@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN, BodyLoadObserver
+from psph.validation.observers import NAN, BodyLoadObserver, late_part
 from psph.validation.periodic import periodic_fit
 
 # U (m/s) -> (drag mean, drag amplitude, lift mean, lift amplitude, frequency Hz or None)
@@ -48,7 +48,7 @@ class TurekHronCfdObserver(BodyLoadObserver):
             return {}
         name, drag, drag_amp, lift, lift_amp, freq = self.ref
         if freq is None:
-            late = t >= t[-1] - STEADY_WINDOW * (t[-1] - t[0])
+            late = late_part(t, STEADY_WINDOW)
             mx, my = float(np.mean(fx[late])), float(np.mean(fy[late]))
             return {"benchmark_cfd": float(name[-1]), "mean_fx": mx, "mean_fy": my,
                     "drag_error": abs(mx - drag) / drag, "lift_error": abs(my - lift) / abs(lift)}

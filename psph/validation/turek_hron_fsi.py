@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from psph.validation.comparison import Curve, Panel
-from psph.validation.observers import NAN
+from psph.validation.observers import NAN, late_part
 from psph.validation.periodic import periodic_fit
 from psph.validation.tip import TipObserver
 
@@ -36,7 +36,7 @@ class TurekHronFsiObserver(TipObserver):
         if len(times) < 8:
             return {}
         if self.steady:
-            late = times >= times[-1] - STEADY_WINDOW * (times[-1] - times[0])
+            late = late_part(times, STEADY_WINDOW)
             out = {}
             for name, ref in FSI1.items():
                 mean = float(np.mean(self.series(f"tip_d{name[1]}")[late]))

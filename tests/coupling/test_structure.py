@@ -175,18 +175,22 @@ def test_the_particles_velocity_is_the_rate_of_their_position(name):
                                rtol=0, atol=1e-12)
     assert np.abs(ps["pos"][rows] - st.points.mean(axis=0)).max() > 2 * case.numerics.dp   # off the mid-line too
 
-    rng = np.random.default_rng(2)
+    nodal_v, rate = placement_rate(st, ps, rows, np.random.default_rng(2))
+    np.testing.assert_allclose(ps["vel"][rows], rate, rtol=0, atol=1e-6 * np.abs(nodal_v).max())
+
+
+def placement_rate(st, ps, rows, rng):
+    """Random nodal velocities, and the central difference (delta = 1e-7 s) of the rows' placed positions as the
+    nodes move with them; leaves the structure at its shape, placed with those velocities."""
     rest, nodal_v = st.points.copy(), rng.normal(0.0, 0.5, st.points.shape)
-    delta = 1e-7
-    placed = []
+    delta, placed = 1e-7, []
     for sign in (1.0, -1.0):
         st.points, st.velocities = rest + sign * delta * nodal_v, nodal_v
         st.place(ps)
         placed.append(ps["pos"][rows].copy())
     st.points = rest
     st.place(ps)
-    rate = (placed[0] - placed[1]) / (2 * delta)
-    np.testing.assert_allclose(ps["vel"][rows], rate, rtol=0, atol=1e-6 * np.abs(nodal_v).max())
+    return nodal_v, (placed[0] - placed[1]) / (2 * delta)
 
 
 @pytest.mark.parametrize("name", CASES)

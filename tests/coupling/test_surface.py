@@ -10,6 +10,7 @@ from psph.config import load_toml, parse_case
 from psph.coupling.structure import CoupledStructure, reference_shape
 from psph.coupling.triangles import triangle_normals
 from psph.decomposition import Decomposition
+from test_structure import placement_rate
 
 CASE = builtin_cases()["membrane-hydrostatic-3d"].read_text()
 
@@ -52,16 +53,8 @@ def test_the_particles_velocity_is_the_rate_of_their_position():
     st.place(ps)
     np.testing.assert_allclose(ps["vel"][rows], speed + np.cross(omega, ps["pos"][rows] - centre), rtol=0, atol=1e-12)
 
-    rng = np.random.default_rng(4)
-    rest, nodal_v = st.points.copy(), rng.normal(0.0, 0.5, st.points.shape)
-    delta, placed = 1e-7, []
-    for sign in (1.0, -1.0):
-        st.points, st.velocities = rest + sign * delta * nodal_v, nodal_v
-        st.place(ps)
-        placed.append(ps["pos"][rows].copy())
-    st.points = rest
-    st.place(ps)
-    np.testing.assert_allclose(ps["vel"][rows], (placed[0] - placed[1]) / (2 * delta), rtol=0, atol=1e-6)
+    _, rate = placement_rate(st, ps, rows, np.random.default_rng(4))
+    np.testing.assert_allclose(ps["vel"][rows], rate, rtol=0, atol=1e-6)
 
 
 def test_spread_keeps_the_total_force():
