@@ -18,7 +18,8 @@ STRUCTURE_SECTIONS = STRUCTURE_KINDS + ("springs", "flapping", "solid_numerics")
 class Coupling:
     body: str = spec(doc="the [[bodies]] name under which the fluid's loads on the structure are reported")
     faces: str = spec("both", choices=("both", "top", "bottom"),
-                      doc="which faces of the strip the fluid wets: both, or only its top (+y) or bottom (-y)")
+                      doc="which faces the fluid wets: both, or only the top or bottom one (a 2D strip: left or "
+                          "right of its direction; a 3D surface: the side its rest normal points up, or down)")
     layers: int = spec(3, minimum=1, doc="wall layers on each wetted face (at least a kernel support's)")
 
 
