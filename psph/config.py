@@ -513,6 +513,8 @@ def _validation_problem(case: Case) -> tuple[str, str] | None:
     if v == "membrane_column" and not (case.structure is not None and case.structure.membrane is not None
                                        and any(case.gravity)):
         return "the membrane-column reference is a [membrane] under water", "give [membrane] and fluid.gravity"
+    if v == "clapping_wing" and not (case.structure is not None and case.structure.flapping is not None):
+        return "the clapping-wing analysis is a driven wing in the fluid", "give [wing], [flapping] and [coupling]"
     if v in ("elastic_gate", "turek_hron_fsi") and case.structure is None:
         return f"the {v} reference is a structure in the fluid", "give [solid] and [coupling] tables"
     if v == "taylor_green":
@@ -531,7 +533,7 @@ def num_laminar(case: Case) -> bool:
 
 FLUID_VALIDATIONS = ("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break", "cavity", "channel",
                      "wind_tunnel", "turek_hron_cfd", "thin_plate", "elastic_plate", "membrane_column",
-                     "elastic_gate", "turek_hron_fsi")
+                     "elastic_gate", "turek_hron_fsi", "clapping_wing")
 
 
 def _validate_grid(case: Case) -> None:
@@ -1081,6 +1083,10 @@ def parse_case(doc: dict):
     ([solid], [membrane] or [wing]) and no [fluid]."""
     if not isinstance(doc, dict):
         raise CaseError("", "a case file must be a TOML document with tables")
+    from psph.cases.clapping import expand, is_clapping
+
+    if is_clapping(doc):
+        doc = expand(doc)
     solid = _solid_config()
     if solid.is_structure_case(doc):
         return solid.parse_solid_case(doc)

@@ -200,7 +200,7 @@ class CaseInfo:
     validation: str = spec("none", choices=("none", "hydrostatic", "poiseuille", "taylor_green", "dam_break",
                                             "cavity", "channel", "wind_tunnel", "turek_hron_cfd", "thin_plate",
                                             "elastic_plate", "membrane_column", "elastic_gate", "turek_hron_fsi",
-                                            "turek_hron_csm1", "turek_hron_csm2", "turek_hron_csm3",
+                                            "clapping_wing", "turek_hron_csm1", "turek_hron_csm2", "turek_hron_csm3",
                                             "cantilever_elastica", "hencky_membrane", "quasi_flexible_static",
                                             "energy_balance"),
                            doc="which reference the run is checked against")

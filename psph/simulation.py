@@ -221,8 +221,9 @@ class Simulation:
         }
         if self.rhs.zones:
             row.update(n_particles=self.n_total, n_fluid=int(dec.sum(int(fl.sum()))))
+        loads = self._body_row()   # before the observer's row, which may read this row's loads
         row.update(self.observer.observe(self.t, ps.fields, dec))
-        row.update(self._body_row())
+        row.update(loads)
         return row
 
     def _body_row(self) -> dict:

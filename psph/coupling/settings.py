@@ -11,7 +11,7 @@ from psph.schema import spec
 # the structure sections a fluid case may hold, and the sections of a structure-only case they become: one
 # structure (a 2D strip, a 3D membrane or wing) and its settings
 STRUCTURE_KINDS = ("solid", "membrane", "wing")
-STRUCTURE_SECTIONS = STRUCTURE_KINDS + ("springs", "flapping", "solid_numerics")
+STRUCTURE_SECTIONS = STRUCTURE_KINDS + ("springs", "flapping", "contact", "solid_numerics")
 
 
 @dataclass(frozen=True, kw_only=True)

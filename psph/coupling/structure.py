@@ -173,6 +173,7 @@ class CoupledStructure:
         self.velocities = self.body.node_velocities()[self.chain]
         self.nodal_forces = np.zeros((self.body.nodes, self.dim))
         self.nodal_moments = np.zeros(self.body.nodes) if case.dim == 2 else None
+        self.support_force = np.zeros(self.dim)   # on the supports (a driven wing's root), at the last step
         # wall seconds of the coupling's parts (this rank): the gather and broadcast (with, off the owner, the wait
         # for its step), the owner's structure step, and the placing of the particles after it
         self.seconds = {"exchange": 0.0, "structure_step": 0.0, "placement": 0.0}
@@ -204,24 +205,25 @@ class CoupledStructure:
             self.nodal_forces, self.nodal_moments = self.spread(force)
             state = self._advance(t, dt)
             step = time.perf_counter() - t1
-        failure, points, velocities = self.dec.broadcast(state)
+        failure, points, velocities, support = self.dec.broadcast(state)
         self.seconds["structure_step"] += step
         self.seconds["exchange"] += time.perf_counter() - t0 - step
         if failure:
             raise SimulationDiverged(failure)
-        self.points, self.velocities = points, velocities
+        self.points, self.velocities, self.support_force = points, velocities, support
 
     def _advance(self, t, dt):
-        """(failure message or '', chain positions, chain velocities) after a step of the owner's body under the
-        nodal forces and moments."""
+        """(failure message or '', chain positions, chain velocities, force on the supports) after a step of the
+        owner's body under the nodal forces and moments."""
         try:
             self.body.set_nodal_forces(self.nodal_forces, self.nodal_moments)
             self.body.advance(dt)
         except Exception as exc:   # a structure that fails must stop every rank, not leave them waiting
             # in a fluid case the structure takes the fluid's step: its own advice (solid_numerics.dt) does not apply
             reason = str(exc).replace("solid_numerics.dt", "numerics.cfl (the structure takes the fluid's step)")
-            return f"the structure failed in its step from t = {t:.6g} s (dt = {dt:.3g} s): {reason}", None, None
-        return "", self.body.node_positions()[self.chain], self.body.node_velocities()[self.chain]
+            return f"the structure failed in its step from t = {t:.6g} s (dt = {dt:.3g} s): {reason}", None, None, None
+        support = self.body.support_force() if hasattr(self.body, "support_force") else np.zeros(self.dim)
+        return "", self.body.node_positions()[self.chain], self.body.node_velocities()[self.chain], support
 
     def place(self, ps) -> None:
         """Put this rank's structure particles on the current mid-line: positions, velocities, mDBC offsets."""
@@ -236,6 +238,8 @@ class CoupledStructure:
 
     def restore_state(self, state: dict) -> None:
         self.body.restore_state(state)
+        if hasattr(self.body, "support_force"):
+            self.support_force = self.body.support_force()
         self.points = self.body.node_positions()[self.chain]
         self.velocities = self.body.node_velocities()[self.chain]
 

@@ -35,7 +35,6 @@ F dt (up to the Newton tolerance), as it does in the Runge-Kutta wing.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Protocol, runtime_checkable
 
@@ -207,12 +206,13 @@ class NewmarkBody:
         self.nm.load_changed(jump)
 
     def advance(self, dt: float) -> int:
-        n = 1 if self.max_dt is None else max(1, math.ceil(dt / self.max_dt * (1 - 1e-12)))
-        if self.nm.set_dt(dt / n):
-            self.rebuilds += 1
-        for _ in range(n):
-            self.nm.step()
+        n, rebuilt = self.nm.advance(dt, self.max_dt)
+        self.rebuilds += rebuilt
         return n
+
+    def support_force(self) -> np.ndarray:
+        """The force (dim,) on the structure's supports (a driven wing's root) at the last step."""
+        return self.structure.support_force(self.nm.reaction)
 
     def save_state(self) -> dict:
         return {**self.nm.state(), "dt": self.nm.dt, "applied": self.structure.applied.copy()}

@@ -55,9 +55,9 @@ class FEModel:
         return StaticState(u, np.zeros_like(u), energy)
 
     def integrator(self, numerics, newton):
-        u0, v0 = self.initial
+        u0, v0, *a0 = self.initial
         return Newmark(self.structure, numerics.dt, alpha=numerics.hht_alpha, newton=newton, u0=u0, v0=v0,
-                       rayleigh=(numerics.rayleigh_mass, numerics.rayleigh_stiffness))
+                       a0=a0[0] if a0 else None, rayleigh=(numerics.rayleigh_mass, numerics.rayleigh_stiffness))
 
     def probe(self, state):
         s = self.structure
@@ -75,9 +75,7 @@ class FEModel:
     def support_force(self, state) -> np.ndarray:
         """The force (dim,) the structure exerts on its supports (on a driven wing: on its root, as a force balance
         there measures it): minus the sum of the supports' reactions along each axis (rotations left out)."""
-        s = self.structure
-        component = s.fixed % s.dofs_per_node
-        return -np.array([state.reaction[component == a].sum() for a in range(s.dim)])
+        return self.structure.support_force(state.reaction)
 
     def mesh(self, state):
         s = self.structure
@@ -309,6 +307,18 @@ def _wing_model(case):
     return (_panel_model if w.model == "quasi_flexible" else _fe_wing_model)(case, mesh)
 
 
+def _contact_settings(case):
+    """The MirrorContact keywords of a [contact] table (None without one)."""
+    from psph.solid.config import contact_radius
+
+    c = case.contact
+    if c is None:
+        return None
+    return {"plane_point": tuple(c.plane_point), "plane_normal": tuple(c.plane_normal),
+            "radius": contact_radius(case), "youngs_modulus": c.youngs_modulus, "poisson_ratio": c.poisson_ratio,
+            "restitution": c.restitution}
+
+
 def _fe_wing_model(case, mesh):
     from psph.solid.fe_wing import FEWing
     from psph.solid.materials import Film, Rod
@@ -317,14 +327,15 @@ def _fe_wing_model(case, mesh):
     drive = drive_of(case.flapping)
     film = Film(w.film_youngs_modulus, w.film_poisson_ratio, w.film_thickness, w.film_density)
     rod = Rod(w.rod_youngs_modulus, w.rod_shear_modulus, w.rod_diameter, w.rod_density)
-    wing = FEWing(mesh, drive, film=film, rods=rod, driven=w.driven, gravity=tuple(w.gravity) or (0.0,) * 3)
+    wing = FEWing(mesh, drive, film=film, rods=rod, driven="all" if w.model == "rigid" else w.driven,
+                  gravity=tuple(w.gravity) or (0.0,) * 3, contact=_contact_settings(case))
     s = wing.structure
     if w.point_load:
         node = s.node_of(w.load_point)
         s.dead_load[6 * node: 6 * node + 3] += w.point_load
     tip = int(np.argmax(mesh.X[:, 1]))   # the wing tip: farthest along the span
     return FEModel(s, "film triangle and rod", len(mesh.triangles) + len(mesh.segments()), tip, cells=mesh.cells(),
-                   initial=(wing.u0, wing.v0),
+                   initial=(wing.u0, wing.v0, wing.a0),
                    rigid=lambda t: drive.positions(mesh.X[tip][None], t)[0])
 
 

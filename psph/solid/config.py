@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from psph.errors import CaseError
 from psph.schema import CaseInfo, RunOutput, build_table, changed_keys, check_vector, spec, suggest
 from psph.solid.integrate import NewtonSettings
@@ -78,9 +80,10 @@ class Wing:
                              "working directory)")
     element_size: float = spec(0.01, positive=True, doc="preset: film element size, m")
     veins: int = spec(5, minimum=1, doc="preset: oblique veins between the leading edge and the root")
-    model: str = spec("fe", choices=("fe", "quasi_flexible"),
+    model: str = spec("fe", choices=("fe", "quasi_flexible", "rigid"),
                       doc="fe: film (membrane triangles with bending) on corotational beam rods; quasi_flexible: "
-                          "rigid fan panels on a ball joint at the root, spring-dampers at the vein ends ([springs])")
+                          "rigid fan panels on a ball joint at the root, spring-dampers at the vein ends ([springs]); "
+                          "rigid: the fe wing with every node following the drive")
     driven: str = spec("root_rod", choices=("root_rod", "root_corner"), doc="fe: the nodes that follow the drive")
     film_youngs_modulus: float = spec(Film.youngs_modulus, positive=True, doc="Pa")
     film_poisson_ratio: float = spec(Film.poisson_ratio, minimum=0.0, maximum=0.499, doc="plane stress")
@@ -93,6 +96,19 @@ class Wing:
     gravity: tuple = spec([], doc="body force per unit mass, m/s^2 (3 values; empty = none)")
     point_load: tuple = spec([], doc="dead force on the node nearest load_point, N (3 values)")
     load_point: tuple = spec([], doc="reference position of point_load in the wing frame, m (3 values)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Contact:
+    """The clap: the wing's nodes against their mirror images across a plane, the partner of a symmetric pair
+    (Hertz contact with restitution, psph.solid.contact). The reference study's contact material by default."""
+    plane_point: tuple = spec([0.0, 0.0, 0.0], length=3, doc="a point of the mirror plane, m")
+    plane_normal: tuple = spec([0.0, 0.0, 1.0], length=3, direction=True,
+                               doc="the mirror plane's normal, towards the wing")
+    radius: float = spec(0.0, minimum=0.0, doc="each node's contact radius, m (0 = half the rod diameter)")
+    youngs_modulus: float = spec(69.0e6, positive=True, doc="Pa")
+    poisson_ratio: float = spec(0.3, minimum=0.0, maximum=0.499, doc="")
+    restitution: float = spec(0.001, positive=True, maximum=1.0, doc="normal rebound speed over approach speed")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -150,6 +166,7 @@ class SolidCase:
     wing: Wing | None = None
     springs: Springs | None = None
     flapping: Flapping | None = None
+    contact: Contact | None = None
 
     @property
     def dim(self) -> int:
@@ -164,7 +181,7 @@ class SolidCase:
 # the structure sections, each with the dimension it lives in
 STRUCTURES = {"solid": 2, "membrane": 3, "wing": 3}
 SOLID_SECTIONS = {"case": CaseInfo, "solid": Solid, "membrane": Membrane, "wing": Wing, "springs": Springs,
-                  "flapping": Flapping, "solid_numerics": SolidNumerics, "run": SolidRun}
+                  "flapping": Flapping, "contact": Contact, "solid_numerics": SolidNumerics, "run": SolidRun}
 OPTIONAL_SECTIONS = ("solid_numerics", "run")   # all their keys have defaults
 
 
@@ -198,7 +215,7 @@ def _validate(case: SolidCase, in_fluid: bool = False) -> None:
     if case.dim != STRUCTURES[kind]:
         raise CaseError("case.dim", f"a [{kind}] structure is {STRUCTURES[kind]}D",
                         f"set case.dim = {STRUCTURES[kind]}")
-    for name in ("springs", "flapping"):
+    for name in ("springs", "flapping", "contact"):
         if getattr(case, name) is not None and kind != "wing":
             raise CaseError(f"[{name}]", "belongs to a [wing]", f"drop [{name}] or describe a [wing]")
     {"solid": _validate_strip, "membrane": _validate_membrane, "wing": _validate_wing}[kind](case)
@@ -341,6 +358,8 @@ def _validate_wing(case: SolidCase) -> None:
                             "set point_load = [0.0, 0.0, F]")
     elif case.springs is not None:
         raise CaseError("[springs]", "belongs to a quasi-flexible wing", "set wing.model = 'quasi_flexible'")
+    if case.contact is not None:
+        _validate_contact(case)
     if case.flapping is not None and n.analysis == "static":
         raise CaseError("[flapping]", "a flapping drive needs a dynamic analysis",
                         "set solid_numerics.analysis = 'dynamic' or drop [flapping]")
@@ -350,6 +369,27 @@ def _validate_wing(case: SolidCase) -> None:
     if w.preset and w.element_size > 0.25 * WING_PRESETS[w.preset].root_chord:
         raise CaseError("wing.element_size", f"{w.element_size} m is coarser than a quarter of the root chord",
                         "use at most " + f"{0.25 * WING_PRESETS[w.preset].root_chord:g} m")
+
+
+def _validate_contact(case: SolidCase) -> None:
+    """Contact is the fe (or rigid) wing's, and the wing starts clear of its mirror image."""
+    if case.wing.model == "quasi_flexible":
+        raise CaseError("[contact]", "the quasi-flexible wing has no contact model", "set wing.model = 'fe'")
+    from psph.solid.build import drive_of, wing_mesh
+
+    c = case.contact
+    n = np.asarray(c.plane_normal, float) / np.linalg.norm(c.plane_normal)
+    x = drive_of(case.flapping).positions(wing_mesh(case.wing).X, 0.0)
+    gap = float(np.min((x - np.asarray(c.plane_point)) @ n))
+    radius = contact_radius(case)
+    if gap < radius * (1 - 1e-6):
+        raise CaseError("[contact]", f"the wing starts {gap * 1e3:.3g} mm from its mirror plane, nearer than the "
+                                     f"contact radius {radius * 1e3:.3g} mm (it would start in contact)",
+                        "move the plane or the pivot, or start the stroke further open")
+
+
+def contact_radius(case: SolidCase) -> float:
+    return case.contact.radius or 0.5 * case.wing.rod_diameter
 
 
 def _check_wing_mesh(w: Wing) -> None:

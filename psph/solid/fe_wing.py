@@ -29,9 +29,11 @@ COUPLING_NEWTON = NewtonSettings(tolerance=1e-6, step_tolerance=1e-8, reuse_tang
 
 class FEWing:
     def __init__(self, mesh, drive, film: Film = Film(), rods=None, driven: str = "root_rod",
-                 gravity=(0.0, 0.0, 0.0)):
+                 gravity=(0.0, 0.0, 0.0), contact=None):
         """mesh a WingMesh; drive a Flapping (or any object with positions, velocities, rotation);
-        rods a Rod or {rod name: Rod} (default Rod() for all); driven 'root_rod' or 'root_corner'."""
+        rods a Rod or {rod name: Rod} (default Rod() for all); driven 'root_rod', 'root_corner' or 'all' (a rigid
+        wing); contact: the keyword arguments of a psph.solid.contact.MirrorContact but X and the masses (the
+        clap against the mirror image of a symmetric pair), or None."""
         self.mesh, self.drive = mesh, drive
         X = mesh.X
         n = len(X)
@@ -41,19 +43,28 @@ class FEWing:
         on_rod = np.zeros(n, dtype=bool)
         for r in mesh.rods.values():
             on_rod[r] = True
-        if driven not in ("root_rod", "root_corner"):
-            raise ValueError("driven must be 'root_rod' or 'root_corner'")
+        if driven not in ("root_rod", "root_corner", "all"):
+            raise ValueError("driven must be 'root_rod', 'root_corner' or 'all'")
         corner = np.array([np.argmin(np.sum(X * X, axis=1))])   # the root corner sits at the origin
-        self.driven = mesh.rods["root"] if driven == "root_rod" and "root" in mesh.rods else corner
+        if driven == "all":
+            self.driven = np.arange(n)
+        else:
+            self.driven = mesh.rods["root"] if driven == "root_rod" and "root" in mesh.rods else corner
+        if contact is not None:
+            from psph.solid.contact import MirrorContact
+
+            mass = sum(p.mass_vector(6 * n) for p in parts).reshape(n, 6)[:, 0]
+            parts.append(MirrorContact(X, mass, 6, nodes=np.setdiff1d(np.arange(n), self.driven), **contact))
         dofs = np.arange(6 * n).reshape(n, 6)
-        idle = dofs[~on_rod, 3:].ravel()
+        idle = dofs[~on_rod, 3:].ravel() if driven != "all" else np.zeros(0, dtype=np.int64)
         self._drive_dofs = dofs[self.driven].ravel()
         self.structure = Structure(X, parts, np.concatenate([self._drive_dofs, idle]), gravity=gravity,
                                    prescribed=self._prescribed, dofs_per_node=6)
         self._idle_count = len(idle)
-        self.u0, self.v0 = self._rigid_state(0.0)
-        self.u0.reshape(n, 6)[~on_rod, 3:] = 0.0     # the idle rotations stay zero
-        self.v0.reshape(n, 6)[~on_rod, 3:] = 0.0
+        self.u0, self.v0, self.a0 = self._rigid_state(0.0)
+        if len(idle):
+            for state in (self.u0, self.v0, self.a0):    # the idle rotations stay zero
+                state.reshape(n, 6)[~on_rod, 3:] = 0.0
 
     @staticmethod
     def _rod_parts(mesh, rods):
@@ -73,16 +84,22 @@ class FEWing:
         return Rotation.from_matrix(self.drive.rotation(t)).as_rotvec()
 
     def _rigid_state(self, t):
-        """Displacement and velocity (6 n) of the whole wing moving rigidly with the drive."""
+        """Displacement, velocity and acceleration (6 n) of the whole wing moving rigidly with the drive (the
+        rotations' rates and the accelerations by central differences)."""
         X = self.mesh.X
         u = np.zeros((len(X), 6))
         v = np.zeros((len(X), 6))
+        a = np.zeros((len(X), 6))
         u[:, :3] = self.drive.positions(X, t) - X
         v[:, :3] = self.drive.velocities(X, t)
         u[:, 3:] = self._rotation_vector(t)
         h = 1e-6
         v[:, 3:] = (self._rotation_vector(t + h) - self._rotation_vector(t - h)) / (2 * h)
-        return u.ravel(), v.ravel()
+        h = 1e-4 / max(self.drive.frequency, 1.0)
+        x = [self.drive.positions(X, t + s * h) for s in (-1, 0, 1)]
+        a[:, :3] = (x[0] - 2 * x[1] + x[2]) / (h * h)
+        a[:, 3:] = (self._rotation_vector(t + h) - 2 * u[:, 3:] + self._rotation_vector(t - h)) / (h * h)
+        return u.ravel(), v.ravel(), a.ravel()
 
     def _prescribed(self, t):
         X = self.mesh.X[self.driven]
@@ -92,7 +109,7 @@ class FEWing:
         return np.concatenate([u.ravel(), np.zeros(self._idle_count)])
 
     def integrator(self, dt, alpha=0.0, newton: NewtonSettings = COUPLING_NEWTON):
-        return Newmark(self.structure, dt, alpha=alpha, newton=newton, u0=self.u0, v0=self.v0)
+        return Newmark(self.structure, dt, alpha=alpha, newton=newton, u0=self.u0, v0=self.v0, a0=self.a0)
 
     # -- coupling interface --------------------------------------------------------------------------------
     @property

@@ -41,6 +41,10 @@ class NewtonSettings:
 # factorisation would be dropped after the step anyway
 KEPT_DT_CHANGE = 0.005
 
+# how often full Newton halves a correction that raised the residual
+MAX_HALVINGS = 12
+ROUNDOFF_RESIDUAL = 100.0   # ... above this many times Newton's tolerance
+
 # the widest band (entries within this of the diagonal) factorised as a band rather than by SuperLU: a planar beam
 # chain numbered node by node has 5
 MAX_BANDWIDTH = 16
@@ -50,8 +54,10 @@ class Newmark:
     """State u, v, a (n_dof,) of a structure advanced by HHT-alpha steps of size dt."""
 
     def __init__(self, structure, dt: float, alpha: float = 0.0, rayleigh=(0.0, 0.0),
-                 newton: NewtonSettings = NewtonSettings(), t0: float = 0.0, u0=None, v0=None):
-        """u0, v0: the initial displacement and velocity (default rest, with the prescribed dofs in place)."""
+                 newton: NewtonSettings = NewtonSettings(), t0: float = 0.0, u0=None, v0=None, a0=None):
+        """u0, v0: the initial displacement and velocity (default rest, with the prescribed dofs in place); a0 the
+        initial acceleration of the prescribed dofs (a drive's; default zero: a mismatch rings in their reaction
+        under the trapezoidal rule). The free dofs' comes from the balance at t0."""
         if not -1.0 / 3.0 <= alpha <= 0.0:
             raise ValueError("HHT alpha must lie in [-1/3, 0]")
         self.s, self.dt, self.alpha, self.newton = structure, dt, alpha, newton
@@ -60,7 +66,7 @@ class Newmark:
         n = structure.n_dof
         self.u = np.zeros(n) if u0 is None else np.array(u0, dtype=float)
         self.v = np.zeros(n) if v0 is None else np.array(v0, dtype=float)
-        self.a = np.zeros(n)
+        self.a = np.zeros(n) if a0 is None else np.array(a0, dtype=float)
         self.u[structure.fixed] = structure.prescribed(t0)
         self._lu = None
         self._tangent_at = None     # (u, dt) of the factorised Jacobian, to rebuild it on restore
@@ -73,21 +79,24 @@ class Newmark:
         free = structure.free
         self._free_dofs = np.flatnonzero(free)
         self._undamped = np.zeros(n)   # the damping force without damping, read-only
-        self._r_old = f_int + self._damping(self.v) - structure.external(t0)
+        self._damped_parts = any(hasattr(p, "damping") for p in structure.parts)
+        self._r_old = f_int + self._damping(self.u, self.v) - structure.external(t0)
         self.a[free] = -self._r_old[free] / structure.mass[free]
         self._reaction = (structure.mass * self.a + self._r_old)[structure.fixed]
         self.dissipated = 0.0
         self.boundary_work = 0.0
         self.iterations = 0
 
-    def _damping(self, v):
+    def _damping(self, u, v):
+        """Rayleigh damping C v plus the parts' own velocity-dependent forces (a contact's) at (u, v)."""
+        own = self.s.damping(u, v)
         if not (self._a0 or self._a1):
-            return self._undamped
+            return self._undamped if own is None else own
         c = self._a0 * self.s.mass * v
         if self._a1:
             free = self.s.free
             c[free] += self._a1 * (self._k0 @ v[free])
-        return c
+        return c if own is None else c + own
 
     def step(self) -> int:
         """One step; returns the Newton iterations it took. Raises SimulationDiverged if Newton fails (with a
@@ -99,6 +108,17 @@ class Newmark:
         except SimulationDiverged:
             return self._solve_step(reuse=False)
 
+    def advance(self, dt: float, max_dt: float | None = None) -> tuple[int, bool]:
+        """Steps over dt: one, or as many equal ones as max_dt or a contact (a part's step_limit) asks; returns
+        their count and whether the step length changed (a new factorisation)."""
+        limits = [p.step_limit(self.u, self.v, dt) for p in self.s.parts if hasattr(p, "step_limit")]
+        limit = min([max_dt or math.inf] + limits)
+        n = 1 if limit == math.inf else max(1, math.ceil(dt / limit * (1 - 1e-12)))
+        changed = self.set_dt(dt / n)
+        for _ in range(n):
+            self.step()
+        return n, changed
+
     def _solve_step(self, reuse: bool) -> int:
         s = self.s
         t1 = self.t + self.dt
@@ -107,9 +127,18 @@ class Newmark:
         u[s.fixed] = s.prescribed(t1)
         norm_before = np.inf
         res = np.empty(len(self._free_dofs))
+        start = None   # where full Newton's last correction started
         for it in range(1, self.newton.max_iterations + 1):
             fresh = self._lu is None or not reuse
             a, v, r_new, k, energy, norm, corrected = self._iterate(u, f_ext, fresh, res)
+            halvings = 0
+            while (start is not None and not norm <= norm_before and halvings < MAX_HALVINGS
+                   and not norm <= ROUNDOFF_RESIDUAL * self.newton.tolerance * scale):
+                # full Newton overshot (a contact that switches on within the step): back along its correction
+                # (not for a residual's round-off wobble near convergence)
+                u = start + 0.5 * (u - start)
+                a, v, r_new, k, energy, norm, corrected = self._iterate(u, f_ext, fresh, res)
+                halvings += 1
             if not math.isfinite(norm) or (reuse and norm > norm_before):
                 break   # diverging (a kept tangent: let full Newton take the step)
             norm_before = norm
@@ -119,6 +148,8 @@ class Newmark:
                 if fresh:
                     self._factorise(u.copy(), k)
                 corrected = _corrected(u, self._free_dofs, self._lu.solve(-res))
+            if not reuse:
+                start = u.copy()
             u, du_max = corrected
             if du_max <= self.newton.step_tolerance * s.size:
                 a, v, r_new, _, energy, _, _ = self._iterate(u, f_ext, False, res)
@@ -145,7 +176,7 @@ class Newmark:
         _kinematics(*args, a, v)
         f_int, k, energy = self.s.internal(u, want_tangent=fresh)
         r_new = np.empty_like(u)
-        norm = _balance(f_int, self._damping(v), f_ext, self.s.mass, a, self._r_old, self.alpha, self._free_dofs,
+        norm = _balance(f_int, self._damping(u, v), f_ext, self.s.mass, a, self._r_old, self.alpha, self._free_dofs,
                         r_new, res)
         return a, v, r_new, k, energy, norm, None
 
@@ -157,11 +188,14 @@ class Newmark:
         if self._a0 or self._a1:
             c = self._a0 * sp.diags(m) + (self._a1 * self._k0 if self._a1 else 0)
             jac = jac + (1 + al) * self.gamma / (be * dt) * c
+        own = self.s.damping_tangent(self.gamma / (be * dt)) if self._damped_parts else None   # a contact's
+        if own is not None:
+            jac = jac + (1 + al) * own
         return jac
 
     def _accept(self, t1, u, v, a, r_new, energy, iterations):
-        if self._a0 or self._a1:  # trapezoidal work of the damping forces over the step
-            self.dissipated += float(0.5 * (self._damping(v) + self._damping(self.v)) @ (u - self.u))
+        if self._a0 or self._a1 or self._damped_parts:  # trapezoidal work of the damping forces over the step
+            self.dissipated += float(0.5 * (self._damping(u, v) + self._damping(self.u, self.v)) @ (u - self.u))
         self._reaction, work = _reaction(self.s.mass, a, r_new, self._r_old, self.alpha, self.s.fixed, u, self.u,
                                          self._reaction)
         self.boundary_work += work

@@ -112,7 +112,8 @@ class SolidRun:
         self._snapshot(nm)
         next_out, next_row, last_progress = out_every, run.series_interval, wall0
         for step in range(1, total + 1):
-            its = nm.step()
+            nm.advance(n.dt)   # sub-stepped through a contact
+            its = nm.iterations
             stop = self.stop_request is not None and self.stop_request.requested
             if nm.t >= next_row * (1 - 1e-12) or step == total or stop:
                 self._record(step, nm, its)

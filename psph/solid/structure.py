@@ -9,6 +9,7 @@ An element set offers:
     dofs              (nel, k) global dof numbers of each element
     mass_vector(n)    its lumped mass (or rotary inertia) per dof
     evaluate(u, want_tangent) -> element forces (nel, k), tangents (nel, k, k) or None, strain energy
+and may offer damping(u, v, n_dof) -> velocity-dependent internal forces (n_dof,) (a contact's damping).
 """
 
 from __future__ import annotations
@@ -85,6 +86,31 @@ class Structure:
                 k = assembler.matrix(k_el)
                 k_total = k if k_total is None else k_total + k
         return f, k_total, energy
+
+    def damping(self, u: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+        """Velocity-dependent internal forces (n_dof,) of the parts that have them (a contact's damping), or None
+        when no part has any."""
+        parts = [p for p in self.parts if hasattr(p, "damping")]
+        if not parts:
+            return None
+        return sum(p.damping(u, v, self.n_dof) for p in parts)
+
+    def damping_tangent(self, rate_per_displacement: float):
+        """d(damping)/du on the free dofs (sparse) of the parts with a damping tangent, at their last damping(),
+        the velocity following u at dv/du = rate_per_displacement; or None."""
+        total = None
+        for part, assembler in zip(self.parts, self._assemblers):
+            if hasattr(part, "damping_tangent"):
+                c = assembler.matrix(part.damping_tangent(rate_per_displacement))
+                total = c if total is None else total + c
+        return total
+
+    def support_force(self, reaction: np.ndarray) -> np.ndarray:
+        """The force (dim,) the structure exerts on its supports, from the reactions at its constrained dofs (on a
+        driven wing: on its root, as a force balance there measures it): minus their sum along each axis (rotations
+        left out)."""
+        component = self.fixed % self.dofs_per_node
+        return -np.array([reaction[component == a].sum() for a in range(self.dim)])
 
     def external(self, t: float) -> np.ndarray:
         """Dead loads (gravity, fixed tip loads) plus the nodal forces the coupling applied."""

@@ -550,7 +550,8 @@ OBSERVER_MODULES = {"channel": ("channel", "ChannelObserver"), "wind_tunnel": ("
                     "elastic_plate": ("elastic_plate", "ElasticPlateObserver"),
                     "membrane_column": ("membrane_column", "MembraneColumnObserver"),
                     "elastic_gate": ("elastic_gate", "ElasticGateObserver"),
-                    "turek_hron_fsi": ("turek_hron_fsi", "TurekHronFsiObserver")}
+                    "turek_hron_fsi": ("turek_hron_fsi", "TurekHronFsiObserver"),
+                    "clapping_wing": ("clapping_wing", "ClappingWingObserver")}
 
 
 def make_observer(case) -> Observer:

@@ -188,3 +188,29 @@ def test_a_3d_membrane_in_water_agrees_on_one_and_two_ranks(tmp_path):
     x = state["pos"][film, 0]
     assert (x < cut).sum() > 100 and (x >= cut).sum() > 100, cut
     assert structure["u"].reshape(-1, 3)[:, 2].min() < -5e-5   # the film sags under the water
+
+
+def test_the_clapping_wing_agrees_on_one_and_two_ranks(tmp_path):
+    """clapping-wing in a smaller box (0.4 x 0.4 x 0.16 m, dp = 0.02), the FE wing with its added mass and its
+    contact, the inlet making and the outlet removing particles: 25 steps on 1 and 2 ranks cut along the wind,
+    through the wing, agree to the bit (particles, the wing's state, the lift, drag and root-force rows)."""
+    runs = []
+    for ranks in (1, 2):
+        out = tmp_path / f"n{ranks}"
+        r = subprocess.run(psph_command("clapping-wing", "--steps", 25, "--out", out, *QUIET,
+                                        "--set", "clapping.box=[0.4, 0.4, 0.16]", "--set", "clapping.upstream=0.15",
+                                        "--set", "clapping.below=0.1", "--set", "run.output_interval=0.0005",
+                                        ranks=ranks),
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        runs.append(out)
+    one, two = runs
+    assert_same(fields(one / "checkpoint.h5", "state"), fields(two / "checkpoint.h5", "state"), "clapping wing")
+    assert_same(structure_group(one / "checkpoint.h5"), structure_group(two / "checkpoint.h5"), "the wing")
+    assert (one / "timeseries.csv").read_bytes() == (two / "timeseries.csv").read_bytes()
+    rows = (one / "timeseries.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    last = dict(zip(header, rows[-1].split(",")))
+    assert float(last["lift"]) != 0.0 and float(last["root_lift"]) != 0.0
+    cut = float(re.findall(r"bounds \[(.*)\]", (two / "log.txt").read_text())[0])
+    assert -0.09 < cut < 0.0, cut   # through the wing's chord

@@ -1,0 +1,107 @@
+"""The clapping wing's forces (the case clapping-wing): the fluid's force on the wing (aerodynamic) and the force on
+its root that a force balance would measure (aerodynamic + inertial + elastic), as lift (along +y, up) and drag
+(along the wind, -x), every row; after the run their period means over the last complete periods, the filtered
+peak lift, lift/drag, and the lift coefficient C_L = L / (rho U_tip^2 S) (psph.analysis.flapping), with a plot of
+the histories, raw and low-pass filtered, against the stroke phase, the claps marked.
+
+There is no reference to meet here: the reference study's figures are compared in the README's table, not
+asserted (its experiment is not available as data).
+"""
+
+from __future__ import annotations
+
+import math
+from array import array
+
+import numpy as np
+
+from psph.analysis.flapping import WindFrame, lift_coefficient, low_pass, mean_tip_speed, period_summary
+from psph.validation.comparison import Curve, Panel
+from psph.validation.observers import NAN, Observer
+
+WIND_FRAME = WindFrame(wind=(-1.0, 0.0, 0.0), lift_direction=(0.0, 1.0, 0.0))
+FILTER_HARMONICS = 5.0   # the low-pass cut-off, in flapping frequencies
+
+
+class ClappingWingObserver(Observer):
+    columns = ("lift", "drag", "root_lift", "root_drag", "flap_angle_deg")
+
+    def __init__(self, case):
+        super().__init__(case)
+        self.structure = None
+        self.body = case.coupling.body
+        self._force = array("d")   # the body's fx, fy, fz of each loads row (kept with the rows' own lift/drag)
+        flap = case.structure.flapping
+        self.frequency = flap.frequency
+        self.amplitude = math.radians(flap.amplitude_deg)
+
+    def attach(self, structure):
+        self.structure = structure
+
+    def loads(self, t, row):
+        self._force.extend(float(row[f"{self.body}_f{a}"]) for a in "xyz")
+
+    def _row(self, t, fields, reduce):
+        if self.structure is None or not len(self._force):
+            return dict.fromkeys(self.columns, NAN)
+        lift, drag = WIND_FRAME.split(np.array(self._force[-3:])[None])
+        root_lift, root_drag = WIND_FRAME.split(self.structure.support_force[None])
+        return {"lift": float(lift[0]), "drag": float(drag[0]), "root_lift": float(root_lift[0]),
+                "root_drag": float(root_drag[0]), "flap_angle_deg": math.degrees(self._flap_angle(t))}
+
+    def _flap_angle(self, t):
+        flap = self.case.structure.flapping
+        return math.radians(flap.mean_angle_deg) + 0.5 * self.amplitude * math.sin(
+            2 * math.pi * self.frequency * t + math.radians(flap.phase_deg))
+
+    def _forces(self):
+        t = self.series("t")
+        keep = np.isfinite(self.series("lift"))
+        return t[keep], {name: self.series(name)[keep] for name in self.columns}
+
+    def metrics(self, t, fields):
+        self._catch_up(t, fields)
+        times, h = self._forces()
+        if len(times) < 4:
+            return {}
+        from psph.cases.clapping import tip_radius
+
+        cutoff = FILTER_HARMONICS * self.frequency
+        tip_speed = mean_tip_speed(self.amplitude, self.frequency, tip_radius(self.case.structure.wing))
+        area = wing_area(self.case.structure.wing)
+        out = {"mean_tip_speed": tip_speed, "wing_area": area, "filter_cutoff_hz": cutoff}
+        for prefix, lift, drag in (("", h["lift"], h["drag"]), ("root_", h["root_lift"], h["root_drag"])):
+            summary = period_summary(times, lift, drag, self.frequency, cutoff)
+            if not summary:
+                continue
+            out.update({prefix + k: v for k, v in summary.items()
+                        if not prefix or k not in ("periods", "window_start", "window_end")})
+            out[prefix + "lift_coefficient"] = lift_coefficient(summary["mean_lift"], self.case.fluid.rho0, tip_speed,
+                                                                area)
+        return out
+
+    def comparison(self, t, fields):
+        times, h = self._forces()
+        if len(times) < 4:
+            return []
+        phase = times * self.frequency
+        cutoff = FILTER_HARMONICS * self.frequency
+        claps = np.arange(0.0, phase[-1] + 1e-9, 1.0)
+        panels = []
+        for name in ("lift", "drag"):
+            y = h[name]
+            marks = np.full(len(claps), float(np.nanmin(y)))
+            panels.append(Panel(f"aerodynamic {name} (clap: marks at whole periods)", "stroke phase t f", f"{name} (N)", (
+                Curve("psph, raw", phase, y),
+                Curve(f"psph, low-pass {cutoff:.0f} Hz", phase, low_pass(times, y, cutoff)),
+                Curve("clap", claps, marks, reference=True, points=True))))
+        return panels
+
+
+def wing_area(wing) -> float:
+    """The wing's film area, m^2 (its triangles at rest)."""
+    from psph.solid.build import wing_mesh
+
+    mesh = wing_mesh(wing)
+    p = mesh.X[mesh.triangles]
+    return float(0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum())

@@ -1,0 +1,116 @@
+"""The clapping-wing case (psph.cases.clapping): what its [clapping] table expands into, the stroke that starts at
+the clap, the in-vacuo companion, the errors of a case that fights the template, and the rigid wing's root
+reaction in vacuo against its mass times its acceleration."""
+
+import math
+
+import numpy as np
+import pytest
+
+from psph.cases import find_case
+from psph.config import apply_overrides, load_toml, parse_case
+from psph.errors import CaseError
+from psph.solid.config import SolidCase
+
+
+def clapping(*overrides):
+    doc = load_toml(find_case("clapping-wing")[1])
+    return parse_case(apply_overrides(doc, list(overrides)))
+
+
+def test_the_default_case_is_the_air_box_beside_the_mirror_plane():
+    case = clapping()
+    st = case.structure
+    f = st.flapping.frequency
+    assert case.run.t_end == pytest.approx(1.0 / f)                       # one period
+    radius = 0.5 * st.wing.rod_diameter
+    lo, hi = case.fluid.blocks[0].min, case.fluid.blocks[0].max
+    np.testing.assert_allclose(np.subtract(hi, lo), [0.8, 1.0, 0.2])      # the box
+    assert lo[2] == pytest.approx(-radius) and hi[0] == pytest.approx(0.3)
+    assert case.fluid.blocks[0].velocity == (-3.5, 0.0, 0.0)
+    inlet, outlet = case.inlets[0], case.outlets[0]
+    assert inlet.face == "+x" and inlet.speed == 3.5 and outlet.face == "-x"
+    assert case.periodic == (False, True, False)
+    assert case.structure.contact.plane_point == (0.0, 0.0, -radius)
+    # c0 = 10 x (wind + peak tip speed (A / 2) 2 pi f R), R the leading edge's tip (the 140 mm span)
+    tip = 0.5 * math.radians(75.0) * 2 * math.pi * 12.0 * 0.140
+    assert case.numerics.sound_speed == pytest.approx(10 * (3.5 + tip), rel=1e-9)
+    assert case.h == pytest.approx(1.2 * math.sqrt(2) * case.numerics.dp, rel=1e-6)
+
+
+def test_the_stroke_starts_at_rest_at_the_clap_and_opens_to_the_amplitude():
+    from psph.solid.build import drive_of
+
+    case = clapping("clapping.clap_angle_deg=5")
+    drive = drive_of(case.structure.flapping)
+    period = 1.0 / drive.frequency
+    assert math.degrees(drive.angle(0.0)) == pytest.approx(5.0)
+    assert drive.angular_rate(0.0) == pytest.approx(0.0, abs=1e-12)
+    assert math.degrees(drive.angle(0.5 * period)) == pytest.approx(80.0)
+    assert math.degrees(drive.angle(period)) == pytest.approx(5.0)
+
+
+def test_at_the_clap_the_leading_edge_touches_its_mirror_image():
+    from psph.solid.build import drive_of, wing_mesh
+
+    case = clapping()
+    st = case.structure
+    x = drive_of(st.flapping).positions(wing_mesh(st.wing).X, 0.0)
+    gap = x[:, 2] - st.contact.plane_point[2]
+    assert gap.min() == pytest.approx(0.5 * st.wing.rod_diameter, rel=1e-9)
+    assert x[:, 2].min() > -1e-12   # the trailing edge away from the plane (the angle of attack)
+
+
+def test_air_false_is_the_same_wing_and_drive_in_vacuo():
+    air, vacuo = clapping(), clapping("clapping.air=false")
+    assert isinstance(vacuo, SolidCase)
+    assert vacuo.flapping == air.structure.flapping and vacuo.wing == air.structure.wing
+    assert vacuo.contact == air.structure.contact
+    assert vacuo.run.t_end == pytest.approx(air.run.t_end)
+
+
+@pytest.mark.parametrize("override, key", [
+    ("domain.min=[0, 0, 0]", "[domain]"),
+    ("flapping.mean_angle_deg=10", "flapping.mean_angle_deg"),
+    ("flapping.amplitude_deg=170", "flapping.amplitude_deg"),
+    ("clapping.wind=0", "clapping.wind"),
+    ("clapping.windspeed=3", "clapping.windspeed"),
+    ("numerics.dp=0.016", "numerics.dp"),          # does not divide the periodic 1 m
+])
+def test_bad_input_names_the_key(override, key):
+    doc = load_toml(find_case("clapping-wing")[1])
+    section, rest = override.split(".", 1)
+    if section == "domain":
+        doc["domain"] = {"min": [0, 0, 0]}
+    else:
+        doc = apply_overrides(doc, ["clapping.clap_angle_deg=15"] * (key == "flapping.amplitude_deg") + [override])
+    with pytest.raises(CaseError) as err:
+        parse_case(doc)
+    assert key in str(err.value)
+
+
+def test_a_rigid_wing_in_vacuo_pulls_its_root_with_minus_its_mass_times_acceleration():
+    """The rigid wing (every node driven) in vacuo: the force on its root is -sum m_i a_i of the drive's motion
+    (the second central difference of the drive's positions), at every step after the first, to 1e-3 of its
+    peak (Newmark's accelerations of a prescribed motion are the trapezoidal rule's)."""
+    from psph.solid.build import build_model, drive_of, newton_settings, wing_mesh
+
+    case = clapping("clapping.air=false", "wing.model=rigid")
+    model = build_model(case)
+    n = case.solid_numerics
+    nm = model.integrator(n, newton_settings(n))
+    X = wing_mesh(case.wing).X
+    drive = drive_of(case.flapping)
+    mass = nm.s.mass.reshape(-1, 6)[:, 0]
+    got, want = [], []
+    h = 1e-5
+    for _ in range(400):
+        nm.advance(n.dt)
+        got.append(model.support_force(nm))
+        x = [drive.positions(X, nm.t + s * h) for s in (-1, 0, 1)]
+        accel = (x[0] - 2 * x[1] + x[2]) / (h * h)
+        want.append(-(mass[:, None] * accel).sum(axis=0))
+    got, want = np.array(got[1:]), np.array(want[1:])
+    peak = np.abs(want).max()
+    assert peak > 1e-3   # newtons: the wing is swung hard
+    assert np.abs(got - want).max() < 1e-3 * peak
