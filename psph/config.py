@@ -1197,9 +1197,13 @@ def describe_defaults() -> str:
     """All keys with their defaults and meaning, for the README and `psph --keys`."""
     solid_sections = _solid_config().SOLID_SECTIONS
     lines = []
+    from psph.cases.clapping import Clapping
+
     solid_only = [(k, v) for k, v in solid_sections.items() if k not in SECTIONS]
     for name, cls in list(SECTIONS.items()) + list(LISTS.items()) + solid_only + [("run (structure-only case)",
-                                                                                   solid_sections["run"])]:
+                                                                                   solid_sections["run"]),
+                                                                                  ("coupling", Coupling),
+                                                                                  ("clapping", Clapping)]:
         lines.append(f"[{name}]")
         for f in dataclasses.fields(cls):
             default = "required" if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING \

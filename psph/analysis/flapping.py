@@ -63,16 +63,19 @@ def low_pass(t: np.ndarray, signal: np.ndarray, cutoff: float) -> np.ndarray:
     return np.interp(t, grid, sosfiltfilt(sos, uniform, padlen=pad))
 
 
-def period_window(t: np.ndarray, frequency: float, periods: int | None = None) -> tuple[float, float, int]:
+def period_window(t: np.ndarray, frequency: float, periods: int | None = None,
+                  origin: float | None = None) -> tuple[float, float, int]:
     """(start, end, count) of the last `periods` complete periods of a history from t[0] to t[-1] (default: all
-    complete ones after the first). None if the history holds no complete period."""
+    complete ones after the first), periods counted from `origin` (default t[0]; the drive's start, t = 0, for a
+    history whose first row comes a step later). None if the history holds no complete period."""
     period = 1.0 / frequency
-    complete = int(math.floor((t[-1] - t[0]) / period + 1e-9))
+    origin = t[0] if origin is None else origin
+    complete = int(math.floor((t[-1] - origin) / period + 1e-9))
     if complete < 1:
         return None
     count = periods if periods is not None else max(complete - 1, 1)
     count = min(count, complete)
-    end = t[0] + complete * period
+    end = origin + complete * period
     return end - count * period, end, count
 
 
@@ -93,11 +96,13 @@ def lift_coefficient(lift: float, rho: float, tip_speed: float, area: float) -> 
     return lift / (rho * tip_speed * tip_speed * area)
 
 
-def period_summary(t, lift, drag, frequency: float, cutoff: float, periods: int | None = None) -> dict:
-    """Mean lift, mean drag, their ratio and the peak of the filtered lift over the window of whole periods, with
-    the window itself; {} when the history holds no complete period."""
+def period_summary(t, lift, drag, frequency: float, cutoff: float, periods: int | None = None,
+                   origin: float | None = None) -> dict:
+    """Mean lift, mean drag, their ratio and the peak of the filtered lift over the window of whole periods
+    (counted from `origin`, see period_window), with the window itself; {} when the history holds no complete
+    period."""
     t, lift, drag = (np.asarray(a, float) for a in (t, lift, drag))
-    window = period_window(t, frequency, periods)
+    window = period_window(t, frequency, periods, origin)
     if window is None:
         return {}
     start, end, count = window

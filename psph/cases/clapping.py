@@ -147,5 +147,16 @@ def tip_radius(wing) -> float:
     return float(max(math.hypot(y, z) for _, y, z in X))
 
 
+STUDY_DP = 0.004   # m: the reference study's production resolution
+
+
+def resolution_note(case) -> str | None:
+    """The line a clapping-wing run coarser than the study's resolution says at its start."""
+    if case.case.validation != "clapping_wing" or case.numerics.dp <= STUDY_DP * (1 + 1e-9):
+        return None
+    return (f"coarse demonstration (dp = {case.numerics.dp * 1e3:g} mm); the study resolution is dp = "
+            f"{STUDY_DP * 1e3:g} mm (--dp {STUDY_DP})")
+
+
 def is_clapping(doc: dict) -> bool:
     return isinstance(doc, dict) and SECTION in doc

@@ -191,7 +191,7 @@ class RunPictures:
 
     def __init__(self, case, folder, enabled: bool):
         self.case, self.folder, self.enabled = case, folder, enabled
-        self.frames, self.latest, self.panels = [], None, []
+        self.frames, self.latest, self.panels, self.headline = [], None, [], None
         self.spacing = case.run.t_end / (FRAMES - 1)
         self.next_time = 0.0
         self.view = View(case) if enabled else None
@@ -214,6 +214,7 @@ class RunPictures:
     @_guarded
     def compare(self, observer, t, fields):
         self.panels = observer.comparison(t, fields)
+        self.headline = getattr(observer, "headline", None)
 
     @_guarded
     def draw(self):
@@ -224,5 +225,7 @@ class RunPictures:
         name = self.case.case.name
         if self.panels:
             draw_comparison(self.panels, self.folder / "comparison.png", f"{name}: psph against the reference")
+        if self.panels and self.headline:   # the case's main result, beside the time series in the run's folder
+            draw_comparison(self.panels, self.folder.parent / self.headline[0], f"{name}: {self.headline[1]}")
         if frames:
             draw_particles(frames, self.view, self.folder, name)

@@ -25,6 +25,7 @@ FILTER_HARMONICS = 5.0   # the low-pass cut-off, in flapping frequencies
 
 class ClappingWingObserver(Observer):
     columns = ("lift", "drag", "root_lift", "root_drag", "flap_angle_deg")
+    headline = ("lift_drag.png", "lift and drag against the stroke phase")   # in the run's folder
 
     def __init__(self, case):
         super().__init__(case)
@@ -71,7 +72,7 @@ class ClappingWingObserver(Observer):
         area = wing_area(self.case.structure.wing)
         out = {"mean_tip_speed": tip_speed, "wing_area": area, "filter_cutoff_hz": cutoff}
         for prefix, lift, drag in (("", h["lift"], h["drag"]), ("root_", h["root_lift"], h["root_drag"])):
-            summary = period_summary(times, lift, drag, self.frequency, cutoff)
+            summary = period_summary(times, lift, drag, self.frequency, cutoff, origin=0.0)
             if not summary:
                 continue
             out.update({prefix + k: v for k, v in summary.items()

@@ -114,3 +114,22 @@ def test_a_rigid_wing_in_vacuo_pulls_its_root_with_minus_its_mass_times_accelera
     peak = np.abs(want).max()
     assert peak > 1e-3   # newtons: the wing is swung hard
     assert np.abs(got - want).max() < 1e-3 * peak
+
+
+def test_a_coarse_run_says_it_is_a_demonstration():
+    from psph.cases.clapping import resolution_note
+
+    assert "coarse demonstration" in resolution_note(clapping()) and "4 mm" in resolution_note(clapping())
+    assert resolution_note(clapping("numerics.dp=0.004")) is None
+
+
+def test_the_period_means_count_from_the_drive_start():
+    """The lift history's first row is a step after t = 0: one period run to t_end still holds a whole period."""
+    from psph.analysis.flapping import period_summary
+
+    f = 12.0
+    t = np.linspace(1e-4, 1.0 / f + 1e-5, 500)
+    lift = 0.1 + np.sin(2 * np.pi * f * t)
+    assert period_summary(t, lift, np.ones_like(t), f, 60.0) == {}
+    s = period_summary(t, lift, np.ones_like(t), f, 60.0, origin=0.0)
+    assert s["periods"] == 1 and s["mean_lift"] == pytest.approx(0.1, abs=2e-3)

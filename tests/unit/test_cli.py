@@ -50,7 +50,8 @@ def test_list_shows_the_builtin_cases():
 def test_keys_prints_every_section_and_key():
     r = psph("--keys")
     assert r.returncode == 0, r.stderr
-    for section in ("[case]", "[domain]", "[fluid]", "[numerics]", "[run]", "[walls]"):
+    for section in ("[case]", "[domain]", "[fluid]", "[numerics]", "[run]", "[walls]", "[coupling]", "[contact]",
+                    "[clapping]"):
         assert section in r.stdout
     for key in ("dp", "sound_speed", "kernel", "t_end", "rho0", "open_sides"):
         assert any(line.split()[:1] == [key] for line in r.stdout.splitlines()), key
