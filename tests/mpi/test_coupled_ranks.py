@@ -191,14 +191,14 @@ def test_a_3d_membrane_in_water_agrees_on_one_and_two_ranks(tmp_path):
 
 
 def test_the_clapping_wing_agrees_on_one_and_two_ranks(tmp_path):
-    """clapping-wing in a smaller box (0.4 x 0.4 x 0.16 m, dp = 0.02), the flexible FE wing with its contact, the
+    """clapping-wing in a smaller box (0.8 x 0.4 x 0.16 m, dp = 0.025), the flexible FE wing with its contact, the
     inlet making and the outlet removing particles: 25 steps on 1 and 2 ranks cut along the wind, through the
     wing, agree to the bit (particles, the wing's state, the lift, drag and root-force rows)."""
     runs = []
     for ranks in (1, 2):
         out = tmp_path / f"n{ranks}"
         r = subprocess.run(psph_command("clapping-wing", "--steps", 25, "--out", out, *QUIET,
-                                        "--set", "clapping.box=[0.4, 0.4, 0.16]", "--set", "clapping.upstream=0.15",
+                                        "--set", "clapping.box=[0.8, 0.4, 0.16]",
                                         "--set", "clapping.below=0.1", "--set", "run.output_interval=0.0005",
                                         "--set", "wing.model=fe", ranks=ranks),
                            capture_output=True, text=True, timeout=600)
