@@ -24,7 +24,9 @@ def _parser() -> argparse.ArgumentParser:
         prog="psph", allow_abbrev=False,   # an abbreviation would slip past the resume line's edits
         description="Weakly compressible SPH for flexible flapping wings. "
                     "Run a built-in case by name or a TOML case file; `mpirun -n N psph CASE` runs on N ranks.",
-        epilog="psph bench [--quick] runs the benchmarks (python -m benchmarks, installed with psph). Output (in --out): summary.json, timeseries.csv, log.txt, snapshots/*.h5 and *.vtu, "
+        epilog="psph bench [--quick] runs the benchmarks (python -m benchmarks, installed with psph); psph study "
+               "wingspan|convergence runs a clapping-wing study (psph study --help). Output (in --out): "
+               "summary.json, timeseries.csv, log.txt, snapshots/*.h5 and *.vtu, "
                "particles.pvd (ParaView), checkpoint.h5 (for --restart).")
     p.add_argument("case", nargs="?", help="built-in case name (see --list) or path to a .toml case file")
     p.add_argument("--list", action="store_true", help="list the built-in cases and exit")
@@ -101,6 +103,7 @@ def _list_cases() -> int:
 def load(args):
     """The validated case and its TOML text (with command-line overrides applied)."""
     from psph.cases import find_case
+    from psph.cases.clapping import is_clapping
     from psph.config import apply_overrides, dump_toml, load_toml, parse_case
     from psph.errors import CaseError
     from psph.solid.config import is_structure_case
@@ -108,7 +111,7 @@ def load(args):
     source, text = find_case(args.case)
     doc = load_toml(text, source)
     overrides = list(args.set)
-    if args.dp is not None and is_structure_case(doc):
+    if args.dp is not None and is_structure_case(doc) and not is_clapping(doc):
         raise CaseError("--dp", "a structure-only case has no particle spacing",
                         "refine its mesh with --set solid.elements_along=N (membrane.elements, wing.element_size)")
     if args.dp is not None:
@@ -272,6 +275,10 @@ def main(argv=None) -> int:
         return _error(problem)
     if argv[:1] == ["bench"]:
         return _bench(argv[1:])
+    if argv[:1] == ["study"]:
+        from psph.study import main as study_main
+
+        return study_main(argv[1:])
     args = _parser().parse_args(argv)
     if args.list:
         return _list_cases()
