@@ -11,9 +11,10 @@ and its image). In units of the contact's own scales the overlap obeys y'' = -y^
 restitution coefficient (rebound over approach speed) depends on zeta alone, at any speed, mass or stiffness;
 `damping_ratio` finds the zeta of the restitution asked for by integrating that equation. (Chrono's closed form,
 zeta = -sqrt(5) ln e / sqrt(ln^2 e + pi^2), is close for e near 1 but gives e = 0.15 when asked for 0.001.)
-The elastic part is an element set of psph.solid.structure (force, tangent, and energy K delta^(5/2) / 5, the work of the force on the node: half the pair's); the
-damping part depends on the velocity and enters the integrator with the structure's other damping forces
-(`damping`, and its velocity tangent `damping_tangent` in Newton's Jacobian). There is no friction against the
+The elastic part is an element set of psph.solid.structure (force, tangent, and energy K delta^(5/2) / 5, the
+work of the force on the node: half the pair's); the damping part depends on the velocity and enters the
+integrator with the structure's other damping forces (`damping`, and its tangent `damping_tangent` in Newton's
+Jacobian). There is no friction against the
 image: it slides with the node (its velocity along the plane is the node's), so the two never slip on each other.
 """
 

@@ -2,7 +2,9 @@
 its root that a force balance would measure (aerodynamic + inertial + elastic), as lift (along +y, up) and drag
 (along the wind, -x), every row; after the run their period means over the last complete periods, the filtered
 peak lift, lift/drag, and the lift coefficient C_L = L / (rho U_tip^2 S) (psph.analysis.flapping), with a plot of
-the histories, raw and low-pass filtered, against the stroke phase, the claps marked.
+the histories, raw and low-pass filtered, against the stroke phase, the claps marked. As the experiment did, the
+root force of the same wing and drive in vacuo (replayed at the run's row times) is subtracted from the root
+force (`balance_...` metrics): for a rigid wing that gives back the aerodynamic force exactly.
 
 There is no reference to meet here: the reference study's figures are compared in the README's table, not
 asserted (its experiment is not available as data).
@@ -71,7 +73,9 @@ class ClappingWingObserver(Observer):
         tip_speed = mean_tip_speed(self.amplitude, self.frequency, tip_radius(self.case.structure.wing))
         area = wing_area(self.case.structure.wing)
         out = {"mean_tip_speed": tip_speed, "wing_area": area, "filter_cutoff_hz": cutoff}
-        for prefix, lift, drag in (("", h["lift"], h["drag"]), ("root_", h["root_lift"], h["root_drag"])):
+        balance = self._balance(times, h)
+        for prefix, lift, drag in (("", h["lift"], h["drag"]), ("root_", h["root_lift"], h["root_drag"]),
+                                   ("balance_", *balance)):
             summary = period_summary(times, lift, drag, self.frequency, cutoff, origin=0.0)
             if not summary:
                 continue
@@ -81,10 +85,22 @@ class ClappingWingObserver(Observer):
                                                                 area)
         return out
 
+    def _balance(self, times, h):
+        """(lift, drag) a force balance at the root would give for the air alone: the root force minus that of
+        the same wing and drive in vacuo at the same times (the experiment's subtraction)."""
+        key = len(times)
+        if getattr(self, "_vacuo", (None,))[0] != key:
+            all_times = self.series("t")
+            force = in_vacuo_support_force(self.case.structure, all_times)[np.isfinite(self.series("lift"))]
+            self._vacuo = (key, WIND_FRAME.split(force))
+        vacuo_lift, vacuo_drag = self._vacuo[1]
+        return h["root_lift"] - vacuo_lift, h["root_drag"] - vacuo_drag
+
     def comparison(self, t, fields):
         times, h = self._forces()
         if len(times) < 4:
             return []
+        balance = dict(zip(("lift", "drag"), self._balance(times, h)))
         phase = times * self.frequency
         cutoff = FILTER_HARMONICS * self.frequency
         claps = np.arange(0.0, phase[-1] + 1e-9, 1.0)
@@ -92,11 +108,27 @@ class ClappingWingObserver(Observer):
         for name in ("lift", "drag"):
             y = h[name]
             marks = np.full(len(claps), float(np.nanmin(y)))
-            panels.append(Panel(f"aerodynamic {name} (clap: marks at whole periods)", "stroke phase t f", f"{name} (N)", (
+            title = f"aerodynamic {name} (clap: marks at whole periods)"
+            panels.append(Panel(title, "stroke phase t f", f"{name} (N)", (
                 Curve("psph, raw", phase, y),
                 Curve(f"psph, low-pass {cutoff:.0f} Hz", phase, low_pass(times, y, cutoff)),
+                Curve("root force - in vacuo, low-pass", phase, low_pass(times, balance[name], cutoff)),
                 Curve("clap", claps, marks, reference=True, points=True))))
         return panels
+
+
+def in_vacuo_support_force(structure_case, times) -> np.ndarray:
+    """The force (n, 3) on the root of the same wing and drive without the air, stepped through `times` (from
+    t = 0; the coupled run's rows, every step of it by default, so that the drive's accelerations are the same
+    numbers): its inertial and elastic part."""
+    from psph.solid.body import build_body
+
+    body = build_body(structure_case)
+    out = np.zeros((len(times), 3))
+    for i in range(1, len(times)):
+        body.advance(float(times[i] - times[i - 1]))
+        out[i] = body.support_force()
+    return out
 
 
 def wing_area(wing) -> float:

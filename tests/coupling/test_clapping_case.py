@@ -133,3 +133,32 @@ def test_the_period_means_count_from_the_drive_start():
     assert period_summary(t, lift, np.ones_like(t), f, 60.0) == {}
     s = period_summary(t, lift, np.ones_like(t), f, 60.0, origin=0.0)
     assert s["periods"] == 1 and s["mean_lift"] == pytest.approx(0.1, abs=2e-3)
+
+
+def test_the_root_force_less_the_in_vacuo_one_is_the_air_s_for_a_rigid_wing(tmp_path):
+    """A rigid wing in the air (a small box, 12 steps): at every row the root force minus that of the same drive in
+    vacuo, replayed at the rows' times, is the fluid's force on the wing (the force balance's subtraction gives
+    back the aerodynamic lift and drag). Twelve steps hold no whole period: the summary has no period means yet."""
+    import csv
+    import json
+    import subprocess
+
+    from psph.launch import psph_command
+    from psph.validation.clapping_wing import WIND_FRAME, in_vacuo_support_force
+
+    out = tmp_path / "run"
+    r = subprocess.run(psph_command("clapping-wing", "--steps", 12, "--out", out, "--quiet", "--threads", "1",
+                                    "--set", "clapping.box=[0.4, 0.4, 0.16]", "--set", "clapping.upstream=0.15",
+                                    "--set", "clapping.below=0.1", "--set", "run.vtu=false",
+                                    "--set", "run.pictures=false", ranks=1), capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(open(out / "timeseries.csv")))
+    t = np.array([float(row["time"]) for row in rows])
+    root = np.array([[float(row[k]) for k in ("root_lift", "root_drag")] for row in rows[1:]])
+    aero = np.array([[float(row[k]) for k in ("lift", "drag")] for row in rows[1:]])
+    vacuo = np.stack(WIND_FRAME.split(in_vacuo_support_force(clapping().structure, t)), axis=1)[1:]
+    assert np.abs(aero).max() > 1e-3
+    np.testing.assert_allclose(root - vacuo, aero, rtol=0, atol=1e-7 * np.abs(root).max())
+    assert np.abs(vacuo).max() > 0.1 * np.abs(aero).max()   # the subtraction matters: the wing is swung hard
+    metrics = json.loads((out / "summary.json").read_text())["metrics"]
+    assert "balance_mean_lift" not in metrics and "mean_tip_speed" in metrics   # no whole period in 12 steps
