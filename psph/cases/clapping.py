@@ -50,8 +50,6 @@ class Clapping:
                                  doc="the stroke's closed end: the wing's angle to the mirror plane, degrees")
     sound_factor: float = spec(10.0, minimum=3.0, doc="c0 over the largest speed (wind + peak tip speed)")
     frames_per_period: int = spec(10, minimum=1, doc="snapshots (air and deformed wing) per flapping period")
-    filter_harmonics: float = spec(5.0, positive=True,
-                                   doc="low-pass cut-off of the force histories, in flapping frequencies")
     solid_dt: float = spec(5.0e-5, positive=True, doc="air = false: the wing's time step, s")
 
 
