@@ -170,7 +170,7 @@ def test_kill_between_checkpoints_keeps_the_last_one(tmp_path, reference):
 def test_second_run_into_a_busy_output_is_refused(tmp_path):
     """While a run holds --out, another (even with --overwrite) is refused and changes nothing there."""
     out = tmp_path / "out"
-    proc = start(out, 1)
+    proc = start(out, 1, "--steps", "100000")   # long enough to outlast the second run on a busy machine
     try:
         wait_for_step(proc, 5)
         case_toml = (out / "case.toml").read_text()
