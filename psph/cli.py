@@ -433,8 +433,9 @@ def _run_case(args, argv, stop) -> int:
         _warn(note)
     from psph.cases.clapping import resolution_note
 
-    if rank == 0 and resolution_note(case):
-        log(f"psph: {resolution_note(case)}")
+    coarse = resolution_note(case)
+    if rank == 0 and coarse:
+        log(f"psph: {coarse}")
     try:  # built first: slabs that cannot be cut or a bad checkpoint stop here, before --out is touched
         sim = Simulation(case, toml_text, out, comm=comm, restart=args.restart, log=log, stop_request=stop)
     except (CaseError, CheckpointError, DecompositionError) as exc:

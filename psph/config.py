@@ -281,7 +281,7 @@ class Case:
     @property
     def h(self) -> float:
         n = self.numerics
-        return n.coefh * (math.sqrt(self.dim) if n.h_rule == "sqrt_dim" else 1.0) * n.dp
+        return smoothing_length(n.dp, self.dim, n.coefh, n.h_rule)
 
     @property
     def periodic(self) -> tuple:
@@ -294,6 +294,11 @@ class Case:
 
 SECTIONS = {"case": CaseInfo, "domain": Domain, "fluid": Fluid, "numerics": Numerics, "run": Run}
 LISTS = {"walls": Wall, "probes": Probe, "inlets": Inlet, "outlets": Outlet, "bodies": Body}
+def smoothing_length(dp: float, dim: int, coefh: float, h_rule: str) -> float:
+    """h = coefh sqrt(dim) dp (h_rule sqrt_dim) or coefh dp (plain)."""
+    return coefh * (math.sqrt(dim) if h_rule == "sqrt_dim" else 1.0) * dp
+
+
 def _check_box(path, lo, hi, dim):
     check_vector(f"{path}.min", lo, dim, allow_empty=False)
     check_vector(f"{path}.max", hi, dim, allow_empty=False)

@@ -101,15 +101,14 @@ SOLID_RUN_KEYS = ("t_end", "steps", "output_interval", "series_interval", "progr
 
 def _air(doc: dict, cl: Clapping, wing, flap, radius: float) -> dict:
     """The fluid sections: the air box beside the mirror plane, its walls, inlet, outlet and the wing's body."""
-    from psph.config import wall_layers_for
+    from psph.config import Numerics, smoothing_length, wall_layers_for
 
     numerics = dict(doc.get("numerics", {}))
     if "dp" not in numerics:
         raise CaseError("numerics.dp", "missing: the particle spacing", "set it, e.g. --dp 0.008")
     dp = float(numerics["dp"])
     numerics.setdefault("sound_speed", cl.sound_factor * (cl.wind + peak_tip_speed(wing, flap)))
-    coefh = float(numerics.get("coefh", 1.2))
-    h = coefh * (math.sqrt(3) if numerics.get("h_rule", "sqrt_dim") == "sqrt_dim" else 1.0) * dp
+    h = smoothing_length(dp, 3, float(numerics.get("coefh", Numerics.coefh)), numerics.get("h_rule", Numerics.h_rule))
     layers = wall_layers_for(h, dp, 3)
     buffer = dp * math.ceil(2.0 * h / dp + 1.0)       # inlet and outlet: a kernel support and a spacing
     length, height, width = cl.box

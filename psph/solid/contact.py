@@ -134,12 +134,6 @@ class MirrorContact:
         relax = m / np.maximum(self.zeta * np.sqrt(self.hertz * m) * delta ** 0.25, 1e-300)
         return float(np.minimum(np.minimum(scale, local), RELAX_STEPS * relax).min()) / STEPS_PER_CONTACT_SCALE
 
-    def force_on_nodes(self, u, v) -> np.ndarray:
-        """The contact force (n, 3) on each contact node: elastic and damping, for reports."""
-        n_dof = len(u)
-        f_el, _, _ = self.evaluate(u, False)
-        return -(f_el + self.damping(u, v, n_dof)[self.dofs])
-
 
 @functools.lru_cache(maxsize=16)
 def damping_ratio(restitution: float) -> float:

@@ -79,7 +79,6 @@ class Newmark:
         free = structure.free
         self._free_dofs = np.flatnonzero(free)
         self._undamped = np.zeros(n)   # the damping force without damping, read-only
-        self._damped_parts = any(hasattr(p, "damping") for p in structure.parts)
         self._r_old = f_int + self._damping(self.u, self.v) - structure.external(t0)
         self.a[free] = -self._r_old[free] / structure.mass[free]
         self._reaction = (structure.mass * self.a + self._r_old)[structure.fixed]
@@ -188,13 +187,13 @@ class Newmark:
         if self._a0 or self._a1:
             c = self._a0 * sp.diags(m) + (self._a1 * self._k0 if self._a1 else 0)
             jac = jac + (1 + al) * self.gamma / (be * dt) * c
-        own = self.s.damping_tangent(self.gamma / (be * dt)) if self._damped_parts else None   # a contact's
+        own = self.s.damping_tangent(self.gamma / (be * dt)) if self.s.damped_parts else None   # a contact's
         if own is not None:
             jac = jac + (1 + al) * own
         return jac
 
     def _accept(self, t1, u, v, a, r_new, energy, iterations):
-        if self._a0 or self._a1 or self._damped_parts:  # trapezoidal work of the damping forces over the step
+        if self._a0 or self._a1 or self.s.damped_parts:  # trapezoidal work of the damping forces over the step
             self.dissipated += float(0.5 * (self._damping(u, v) + self._damping(self.u, self.v)) @ (u - self.u))
         self._reaction, work = _reaction(self.s.mass, a, r_new, self._r_old, self.alpha, self.s.fixed, u, self.u,
                                          self._reaction)

@@ -65,6 +65,7 @@ class Structure:
         self.free[self.fixed] = False
         self._prescribed = prescribed
         self._assemblers = [FreeDofAssembler(p.dofs, self.free) for p in self.parts]
+        self.damped_parts = [p for p in self.parts if hasattr(p, "damping")]   # velocity-dependent forces
         g = np.zeros(self.dofs_per_node)
         g[: len(gravity)] = gravity
         self.dead_load = self.mass * np.tile(g, len(self.X))
@@ -90,10 +91,9 @@ class Structure:
     def damping(self, u: np.ndarray, v: np.ndarray) -> np.ndarray | None:
         """Velocity-dependent internal forces (n_dof,) of the parts that have them (a contact's damping), or None
         when no part has any."""
-        parts = [p for p in self.parts if hasattr(p, "damping")]
-        if not parts:
+        if not self.damped_parts:
             return None
-        return sum(p.damping(u, v, self.n_dof) for p in parts)
+        return sum(p.damping(u, v, self.n_dof) for p in self.damped_parts)
 
     def damping_tangent(self, rate_per_displacement: float):
         """d(damping)/du on the free dofs (sparse) of the parts with a damping tangent, at their last damping(),

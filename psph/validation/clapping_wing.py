@@ -13,8 +13,6 @@ asserted (its experiment is not available as data).
 from __future__ import annotations
 
 import math
-from array import array
-
 import numpy as np
 
 from psph.analysis.flapping import WindFrame, lift_coefficient, low_pass, mean_tip_speed, period_summary
@@ -33,29 +31,25 @@ class ClappingWingObserver(Observer):
         super().__init__(case)
         self.structure = None
         self.body = case.coupling.body
-        self._force = array("d")   # the body's fx, fy, fz of each loads row (kept with the rows' own lift/drag)
-        flap = case.structure.flapping
-        self.frequency = flap.frequency
-        self.amplitude = math.radians(flap.amplitude_deg)
+        self._force = None   # the body's (fx, fy, fz) of the latest loads row
+        from psph.solid.build import drive_of
+
+        self.drive = drive_of(case.structure.flapping)
+        self.frequency, self.amplitude = self.drive.frequency, self.drive.amplitude
 
     def attach(self, structure):
         self.structure = structure
 
     def loads(self, t, row):
-        self._force.extend(float(row[f"{self.body}_f{a}"]) for a in "xyz")
+        self._force = np.array([float(row[f"{self.body}_f{a}"]) for a in "xyz"])
 
     def _row(self, t, fields, reduce):
-        if self.structure is None or not len(self._force):
+        if self.structure is None or self._force is None:
             return dict.fromkeys(self.columns, NAN)
-        lift, drag = WIND_FRAME.split(np.array(self._force[-3:])[None])
+        lift, drag = WIND_FRAME.split(self._force[None])
         root_lift, root_drag = WIND_FRAME.split(self.structure.support_force[None])
         return {"lift": float(lift[0]), "drag": float(drag[0]), "root_lift": float(root_lift[0]),
-                "root_drag": float(root_drag[0]), "flap_angle_deg": math.degrees(self._flap_angle(t))}
-
-    def _flap_angle(self, t):
-        flap = self.case.structure.flapping
-        return math.radians(flap.mean_angle_deg) + 0.5 * self.amplitude * math.sin(
-            2 * math.pi * self.frequency * t + math.radians(flap.phase_deg))
+                "root_drag": float(root_drag[0]), "flap_angle_deg": math.degrees(self.drive.angle(t))}
 
     def _forces(self):
         t = self.series("t")
