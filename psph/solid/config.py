@@ -131,6 +131,8 @@ class Flapping:
     phase_deg: float = spec(0.0, doc="degrees")
     stroke_axis: tuple = spec([1.0, 0.0, 0.0], length=3, direction=True, doc="the flap rotates about this axis (wing frame)")
     pivot: tuple = spec([0.0, 0.0, 0.0], length=3, doc="a point of the stroke axis, m")
+    filter_harmonics: float = spec(5.0, minimum=0.5, doc="the force analysis' zero-phase low-pass cut-off, in "
+                                                         "multiples of the frequency")
 
 
 @dataclass(frozen=True, kw_only=True)

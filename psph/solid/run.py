@@ -167,7 +167,9 @@ class SolidRun:
                 m["peak_boundary_work_j"] = float(np.abs(e[:, 3]).max())
                 m["energy_drift_over_peak_boundary_work"] = drift / float(np.abs(e[:, 3]).max())
         if self.root_forces:
-            m.update(root_force_metrics(np.array(self.times), np.array(self.root_forces), self.case.flapping.frequency))
+            fl = self.case.flapping
+            m.update(root_force_metrics(np.array(self.times), np.array(self.root_forces), fl.frequency,
+                                        fl.filter_harmonics * fl.frequency))
         return m
 
     def _summary(self, status, message, wall, steps, metrics) -> dict:
@@ -185,8 +187,9 @@ class SolidRun:
         if len(self.times) < 2:
             return
         if self.root_forces:
+            fl = self.case.flapping
             plot_root_force(self.out / "root_force.png", np.array(self.times), np.array(self.root_forces),
-                            self.case.flapping.frequency, self.case.case.name)
+                            fl.frequency, fl.filter_harmonics * fl.frequency, self.case.case.name)
         from psph.io.pictures import pyplot
 
         plt = pyplot()
@@ -212,12 +215,10 @@ class SolidRun:
         plt.close(fig)
 
 
-ROOT_FILTER_HARMONICS = 5   # the root force's low-pass cut-off, in multiples of the flapping frequency
-
-
-def root_force_metrics(times, forces, frequency: float) -> dict:
+def root_force_metrics(times, forces, frequency: float, cutoff: float) -> dict:
     """The root force's mean over the last whole periods (zero in vacuo once the start has passed: the wing's
-    momentum is periodic) and the peak of its filtered magnitude there; {} without a whole period."""
+    momentum is periodic) and the peak of its magnitude low-pass filtered at `cutoff` Hz there; {} without a whole
+    period."""
     from psph.analysis.flapping import low_pass, period_window, window_mean
 
     window = period_window(times, frequency)
@@ -225,7 +226,7 @@ def root_force_metrics(times, forces, frequency: float) -> dict:
         return {}
     start, end, count = window
     inside = (times >= start) & (times <= end)
-    filtered = np.column_stack([low_pass(times, f, ROOT_FILTER_HARMONICS * frequency) for f in forces.T])
+    filtered = np.column_stack([low_pass(times, f, cutoff) for f in forces.T])
     out = {"root_force_periods": count}
     for a, f in zip("xyz", forces.T):
         out[f"root_force_mean_{a}"] = window_mean(times, f, start, end)
@@ -233,7 +234,7 @@ def root_force_metrics(times, forces, frequency: float) -> dict:
     return out
 
 
-def plot_root_force(path, times, forces, frequency: float, title: str) -> None:
+def plot_root_force(path, times, forces, frequency: float, cutoff: float, title: str) -> None:
     """The root force's components against the stroke phase t f: raw (thin) and low-pass filtered."""
     from psph.analysis.flapping import low_pass
     from psph.io.pictures import pyplot
@@ -243,8 +244,7 @@ def plot_root_force(path, times, forces, frequency: float, title: str) -> None:
     phase = times * frequency
     for a, f, colour in zip("xyz", forces.T, ("C0", "C1", "C2")):
         ax.plot(phase, f, color=colour, lw=0.6, alpha=0.5)
-        ax.plot(phase, low_pass(times, f, ROOT_FILTER_HARMONICS * frequency), color=colour, lw=1.5,
-                label=f"F_{a} (filtered at {ROOT_FILTER_HARMONICS} f)")
+        ax.plot(phase, low_pass(times, f, cutoff), color=colour, lw=1.5, label=f"F_{a} (low-pass {cutoff:g} Hz)")
     ax.set_xlabel("stroke phase t f (periods)")
     ax.set_ylabel("force on the root (N)")
     ax.grid(alpha=0.3)

@@ -20,7 +20,6 @@ from psph.validation.comparison import Curve, Panel
 from psph.validation.observers import NAN, Observer
 
 WIND_FRAME = WindFrame(wind=(-1.0, 0.0, 0.0), lift_direction=(0.0, 1.0, 0.0))
-FILTER_HARMONICS = 5.0   # the low-pass cut-off, in flapping frequencies
 
 
 class ClappingWingObserver(Observer):
@@ -36,6 +35,7 @@ class ClappingWingObserver(Observer):
 
         self.drive = drive_of(case.structure.flapping)
         self.frequency, self.amplitude = self.drive.frequency, self.drive.amplitude
+        self.cutoff = case.structure.flapping.filter_harmonics * self.frequency   # Hz, the low-pass filter's
 
     def attach(self, structure):
         self.structure = structure
@@ -63,7 +63,7 @@ class ClappingWingObserver(Observer):
             return {}
         from psph.cases.clapping import tip_radius
 
-        cutoff = FILTER_HARMONICS * self.frequency
+        cutoff = self.cutoff
         tip_speed = mean_tip_speed(self.amplitude, self.frequency, tip_radius(self.case.structure.wing))
         area = wing_area(self.case.structure.wing)
         out = {"mean_tip_speed": tip_speed, "wing_area": area, "filter_cutoff_hz": cutoff}
@@ -96,7 +96,7 @@ class ClappingWingObserver(Observer):
             return []
         balance = dict(zip(("lift", "drag"), self._balance(times, h)))
         phase = times * self.frequency
-        cutoff = FILTER_HARMONICS * self.frequency
+        cutoff = self.cutoff
         claps = np.arange(0.0, phase[-1] + 1e-9, 1.0)
         panels = []
         for name in ("lift", "drag"):

@@ -162,3 +162,12 @@ def test_the_root_force_less_the_in_vacuo_one_is_the_air_s_for_a_rigid_wing(tmp_
     assert np.abs(vacuo).max() > 0.1 * np.abs(aero).max()   # the subtraction matters: the wing is swung hard
     metrics = json.loads((out / "summary.json").read_text())["metrics"]
     assert "balance_mean_lift" not in metrics and "mean_tip_speed" in metrics   # no whole period in 12 steps
+
+
+def test_the_force_filter_s_cut_off_is_an_option_in_flapping_frequencies():
+    from psph.validation.clapping_wing import ClappingWingObserver
+
+    assert ClappingWingObserver(clapping()).cutoff == pytest.approx(5 * 12.0)
+    assert ClappingWingObserver(clapping("flapping.filter_harmonics=3")).cutoff == pytest.approx(3 * 12.0)
+    with pytest.raises(CaseError, match="filter_harmonics"):
+        clapping("flapping.filter_harmonics=0.1")
