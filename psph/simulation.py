@@ -303,7 +303,7 @@ class Simulation:
         status, message = "completed", ""
         last_good = None
         steady = []  # wall seconds of each step's compute after the first, output and rebalancing left out
-        self._coupling_base = None   # the coupling's seconds after the first step (which loads the kernels)
+        self._first_step = None   # the timed parts' seconds after the first step (which loads the kernels)
         try:
             while not self._done(start_step):
                 last_good = self._save_last_good()
@@ -317,7 +317,7 @@ class Simulation:
                 if self.step_index - start_step > 1:  # the first step also loads the cached kernels
                     steady.append(time.perf_counter() - step_t0)
                 else:
-                    self._coupling_base = self._coupling_seconds()
+                    self._first_step = {"coupling": self._coupling_seconds(), "open": self._open_seconds()}
                 if self.t >= self.next_series or self.series_interval == 0:
                     row = self._diagnostics()
                     row["dt"] = dt
@@ -361,6 +361,9 @@ class Simulation:
         summary = self._summary(status, message, wall, start_step, float(np.median(steady)) if steady else None)
         if self.structure is not None or self.rhs.films:
             summary["coupling"] = self._coupling_summary(sum(steady))
+        if self.rhs.zones:
+            seconds = self._open_seconds() - (self._first_step["open"] if self._first_step else 0.0)
+            summary["open_boundaries"].update(seconds=seconds, fraction_of_step=seconds / sum(steady) if steady else 0.0)
         if self.root:
             write_summary(self.out, summary)
             self.series.close()
@@ -381,9 +384,15 @@ class Simulation:
             out.update(self.structure.seconds)
         return out
 
+    def _open_seconds(self) -> float:
+        """Wall seconds of the open boundaries so far on this rank: the buffers' extrapolated state with its ghost
+        refresh, and the crossings after each step."""
+        tm = self.rhs.times
+        return tm.buffer_state + tm.buffer_halo + self.rhs.zones.seconds if self.rhs.zones else 0.0
+
     def _coupling_summary(self, step_seconds: float) -> dict:
         """Each coupling part's seconds over the steps after the first (rank 0's), and its fraction of them."""
-        base = self._coupling_base or {k: 0.0 for k in self._coupling_seconds()}
+        base = self._first_step["coupling"] if self._first_step else {k: 0.0 for k in self._coupling_seconds()}
         seconds = {k: v - base[k] for k, v in self._coupling_seconds().items()}
         total = sum(seconds.values())
         fraction = {k: v / step_seconds if step_seconds > 0 else 0.0 for k, v in seconds.items()}

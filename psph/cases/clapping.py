@@ -31,6 +31,8 @@ SECTION = "clapping"
 AIR_DENSITY, AIR_VISCOSITY = 1.29, 1.48e-5   # kg/m^3, m^2/s: the reference study's air
 # [flapping] keys the clap's stroke sets (the stroke runs from the mirror plane)
 STROKE_KEYS = ("mean_angle_deg", "phase_deg", "stroke_axis", "pivot")
+# the wing's HHT-alpha: damps the modes above ~1 / (5 dt) (a few kHz at the fluid's step), not the flapping's
+HHT_ALPHA = -0.3
 # the fluid sections the expansion writes: a case with [clapping] describes them through it
 DERIVED = ("domain", "fluid", "walls", "inlets", "outlets", "bodies", "coupling")
 
@@ -82,9 +84,14 @@ def expand(doc: dict) -> dict:
     run.setdefault("t_end", t_end)
     run.setdefault("output_interval", 1.0 / (flap.frequency * cl.frames_per_period))
     out = {k: copy.deepcopy(v) for k, v in doc.items() if k != SECTION}
-    out.update(flapping=flapping, contact=contact)
+    numerics = dict(doc.get("solid_numerics", {}))
+    if wing.model == "fe":
+        # the film's stiff modes, far above the flapping's, are rung by the air's step-to-step noise and grow
+        # without damping in the staggered coupling: HHT's numerical damping of them (in the air and in vacuo
+        # alike, so that the in-vacuo root force subtracts the same integrator's; a rigid wing has no free dofs)
+        numerics.setdefault("hht_alpha", HHT_ALPHA)
+    out.update(flapping=flapping, contact=contact, solid_numerics=numerics)
     if not cl.air:
-        numerics = dict(doc.get("solid_numerics", {}))
         numerics.setdefault("analysis", "dynamic")
         numerics.setdefault("dt", cl.solid_dt)
         numerics.setdefault("reuse_tangent", True)

@@ -171,3 +171,38 @@ def test_the_force_filter_s_cut_off_is_an_option_in_flapping_frequencies():
     assert ClappingWingObserver(clapping("flapping.filter_harmonics=3")).cutoff == pytest.approx(3 * 12.0)
     with pytest.raises(CaseError, match="filter_harmonics"):
         clapping("flapping.filter_harmonics=0.1")
+
+
+def test_the_fe_wing_damps_its_stiff_modes_with_hht_and_the_rigid_wing_needs_none():
+    """The FE wing takes HHT alpha = -0.3 (in the air and in vacuo, so that the force balance's subtraction is of
+    the same integrator); a rigid wing has no free dofs and keeps the trapezoidal rule; a user's choice stays."""
+    from psph.cases.clapping import HHT_ALPHA
+
+    assert clapping("wing.model=fe").structure.solid_numerics.hht_alpha == HHT_ALPHA
+    assert clapping("wing.model=fe", "clapping.air=false").solid_numerics.hht_alpha == HHT_ALPHA
+    assert clapping().structure.solid_numerics.hht_alpha == 0.0
+    assert clapping("wing.model=fe", "solid_numerics.hht_alpha=-0.1").structure.solid_numerics.hht_alpha == -0.1
+
+
+def test_the_fe_wing_s_root_force_does_not_ring_up_in_the_air(tmp_path):
+    """The FE wing in the air (a small box, 150 steps, the clap opened to 10 degrees so that no contact is made):
+    the step-to-step ringing of its root force (the largest |second difference| in a window of 50 steps) stays
+    within twice its first window's. Under the trapezoidal rule (hht_alpha = 0) it grows 2.9 times in the same
+    steps (and on to the film's failure); with the case's HHT-alpha, 1.4 times."""
+    import csv
+    import subprocess
+
+    from psph.launch import psph_command
+
+    out = tmp_path / "run"
+    r = subprocess.run(psph_command("clapping-wing", "--steps", 150, "--out", out, "--quiet", "--threads", "1",
+                                    "--set", "wing.model=fe", "--set", "clapping.clap_angle_deg=10",
+                                    "--set", "clapping.box=[0.4, 0.4, 0.16]", "--set", "clapping.upstream=0.15",
+                                    "--set", "clapping.below=0.1", "--set", "run.vtu=false",
+                                    "--set", "run.pictures=false", ranks=1), capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    root = np.array([float(row["root_lift"]) for row in list(csv.DictReader(open(out / "timeseries.csv")))[1:]])
+    ring = np.abs(np.diff(root, 2))
+    first, last = ring[:50].max(), ring[-50:].max()
+    assert first > 0.05   # newtons: the film does ring
+    assert last < 2.0 * first

@@ -44,6 +44,7 @@ def test_uniform_flow_stays_uniform_through_inlet_and_outlet(tmp_path):
     # in = out: as many made as deleted, to within one column
     assert abs(zones["particles_created"] - zones["particles_deleted"]) <= ACROSS
     assert abs(zones["n_end"] - zones["n_start"]) <= ACROSS
+    assert 0.0 < zones["seconds"] and 0.0 < zones["fraction_of_step"] < 1.0   # their share of the steady steps
     assert len(np.unique(s["id"])) == len(s["id"])
     fluid = s["kind"] == 0
     assert np.abs(s["vel"][fluid, 0] - 1.0).max() < 1e-3 and np.abs(s["vel"][fluid, 1]).max() < 1e-3
