@@ -103,7 +103,7 @@ def _list_cases() -> int:
 def load(args):
     """The validated case and its TOML text (with command-line overrides applied)."""
     from psph.cases import find_case
-    from psph.cases.clapping import is_clapping
+    from psph.cases.clapping import expand, is_clapping
     from psph.config import apply_overrides, dump_toml, load_toml, parse_case
     from psph.errors import CaseError
     from psph.solid.config import is_structure_case
@@ -122,6 +122,9 @@ def load(args):
         overrides.append(f"run.steps={args.steps}")
     doc = apply_overrides(doc, overrides)
     case = parse_case(doc)
+    if args.dp is not None and is_clapping(doc) and is_structure_case(expand(doc)):
+        raise CaseError("--dp", "the clapping wing in vacuo (clapping.air = false) has no air, so no particle spacing",
+                        "drop --dp, or refine the wing's mesh with --set wing.element_size=...")
     return case, dump_toml(doc)
 
 

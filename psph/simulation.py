@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from psph import __version__
+from psph.analysis.vorticity import vorticity
 from psph.assemble import FluidRHS, neighbour_grid, pair_cost_weights
 from psph.cases.build import build_particles, wall_layers
 from psph.config import Case
@@ -26,7 +27,7 @@ from psph.guard import StabilityGuard
 from psph.integrate import Integrator
 from psph.io import hdf5, paraview
 from psph.io.body_columns import LoadLog, body_columns, body_row
-from psph.io.layout import CHECKPOINT, LAST_GOOD, PICTURES
+from psph.io.layout import CHECKPOINT, LAST_GOOD, PICTURES, structure_snapshot
 from psph.io.pictures import RunPictures
 from psph.io.summary import hms, remaining_seconds, write_summary
 from psph.io.timeseries import TimeSeries, keep_rows_through
@@ -252,11 +253,18 @@ class Simulation:
         self.pictures.keep(self.snap_index, self.t, g, p)
         if self.case.run.vtu:
             rel = f"snapshots/{stem}.vtu"
+            omega = vorticity(self.case, g["pos"], g["vel"], g["mass"], g["rho"], g["kind"])
             paraview.write_vtu(self.out / rel, g, {"velocity": g["vel"], "density": g["rho"], "pressure": p,
+                                                   "vorticity": omega,
+                                                   "vorticity_magnitude": np.linalg.norm(omega, axis=1),
                                                    "kind": g["kind"].astype(np.int32),
                                                    "id": g["gid"].astype(np.int64), **sides})
             self.pvd_entries.append((self.t, rel))
             paraview.write_pvd(self.out / "particles.pvd", self.pvd_entries)
+            if self.structure is not None:   # the deformed structure beside the particles, at the same times
+                self.structure.write_vtu(self.out / structure_snapshot(rel))
+                paraview.write_pvd(self.out / "structure.pvd",
+                                   [(t, structure_snapshot(f)) for t, f in self.pvd_entries])
         self.snap_index += 1
 
     def write_checkpoint(self):

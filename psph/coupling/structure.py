@@ -128,6 +128,10 @@ class Strip:
         _spread(points, lay.seg, lay.frac, lay.depth, *self._ends, force, forces, moments)
         return forces, moments
 
+    def cells(self, n_points: int) -> list:
+        """The mid-line as line cells over the chain's points (for ParaView)."""
+        return [("line", np.column_stack([np.arange(n_points - 1), np.arange(1, n_points)]))]
+
     def place(self, ps, first: int, points, velocities) -> None:
         lay = self.layout
         _place(ps["gid"], first, points, velocities, lay.seg, lay.frac, lay.depth, self._offset, ps["pos"],
@@ -149,6 +153,10 @@ class Surface:
         forces = np.zeros((n_nodes, 3))
         spread_on_surface(self.triangles, self.layout.tri, self.layout.bary, force, forces)
         return forces, None
+
+    def cells(self, n_points: int) -> list:
+        """The surface's triangles over the body's nodes (for ParaView)."""
+        return [("triangle", self.triangles)]
 
     def place(self, ps, first: int, points, velocities) -> None:
         lay = self.layout
@@ -230,6 +238,12 @@ class CoupledStructure:
         t0 = time.perf_counter()
         self.shape.place(ps, self.first_gid, self.points, self.velocities)
         self.seconds["placement"] += time.perf_counter() - t0
+
+    def write_vtu(self, path) -> None:
+        """The deformed structure now (its wetted mid-line or surface, with the nodes' velocities) as a .vtu."""
+        from psph.io.mesh_output import write_mesh_vtu
+
+        write_mesh_vtu(path, self.points, self.shape.cells(len(self.points)), {"velocity": self.velocities})
 
     # ---- checkpoints ----
     def save_state(self) -> dict:

@@ -18,6 +18,21 @@ def clapping(*overrides):
     return parse_case(apply_overrides(doc, list(overrides)))
 
 
+SMALL_BOX = ("clapping.box=[0.4, 0.4, 0.16]", "clapping.upstream=0.15", "clapping.below=0.1")
+
+
+def small_run(out, steps, *overrides, timeout=900):
+    """`psph clapping-wing` in a small air box for a few steps on one rank, one thread, no pictures."""
+    import subprocess
+
+    from psph.launch import psph_command
+
+    sets = [a for key in (*SMALL_BOX, "run.pictures=false", *overrides) for a in ("--set", key)]
+    r = subprocess.run(psph_command("clapping-wing", "--steps", steps, "--out", out, "--quiet", "--threads", "1",
+                                    *sets, ranks=1), capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr
+
+
 def test_the_default_case_is_the_air_box_beside_the_mirror_plane():
     case = clapping()
     st = case.structure
@@ -141,17 +156,11 @@ def test_the_root_force_less_the_in_vacuo_one_is_the_air_s_for_a_rigid_wing(tmp_
     back the aerodynamic lift and drag). Twelve steps hold no whole period: the summary has no period means yet."""
     import csv
     import json
-    import subprocess
 
-    from psph.launch import psph_command
     from psph.validation.clapping_wing import WIND_FRAME, in_vacuo_support_force
 
     out = tmp_path / "run"
-    r = subprocess.run(psph_command("clapping-wing", "--steps", 12, "--out", out, "--quiet", "--threads", "1",
-                                    "--set", "clapping.box=[0.4, 0.4, 0.16]", "--set", "clapping.upstream=0.15",
-                                    "--set", "clapping.below=0.1", "--set", "run.vtu=false",
-                                    "--set", "run.pictures=false", ranks=1), capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr
+    small_run(out, 12, "run.vtu=false")
     rows = list(csv.DictReader(open(out / "timeseries.csv")))
     t = np.array([float(row["time"]) for row in rows])
     root = np.array([[float(row[k]) for k in ("root_lift", "root_drag")] for row in rows[1:]])
@@ -190,19 +199,49 @@ def test_the_fe_wing_s_root_force_does_not_ring_up_in_the_air(tmp_path):
     within twice its first window's. Under the trapezoidal rule (hht_alpha = 0) it grows 2.9 times in the same
     steps (and on to the film's failure); with the case's HHT-alpha, 1.4 times."""
     import csv
-    import subprocess
-
-    from psph.launch import psph_command
 
     out = tmp_path / "run"
-    r = subprocess.run(psph_command("clapping-wing", "--steps", 150, "--out", out, "--quiet", "--threads", "1",
-                                    "--set", "wing.model=fe", "--set", "clapping.clap_angle_deg=10",
-                                    "--set", "clapping.box=[0.4, 0.4, 0.16]", "--set", "clapping.upstream=0.15",
-                                    "--set", "clapping.below=0.1", "--set", "run.vtu=false",
-                                    "--set", "run.pictures=false", ranks=1), capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
+    small_run(out, 150, "wing.model=fe", "clapping.clap_angle_deg=10", "run.vtu=false")
     root = np.array([float(row["root_lift"]) for row in list(csv.DictReader(open(out / "timeseries.csv")))[1:]])
     ring = np.abs(np.diff(root, 2))
     first, last = ring[:50].max(), ring[-50:].max()
     assert first > 0.05   # newtons: the film does ring
     assert last < 2.0 * first
+
+
+def test_paraview_gets_the_air_s_vorticity_and_the_moved_wing(tmp_path):
+    """A few steps with ParaView output: the particles carry vorticity (its magnitude too), and the wing's own mesh
+    beside each snapshot (structure.pvd) is where the drive has put it (the rigid wing: every node on the drive)."""
+    import h5py
+    import meshio
+
+    from psph.solid.build import drive_of, wing_mesh
+
+    out = tmp_path / "run"
+    small_run(out, 6)
+    particles = sorted((out / "snapshots").glob("snap_*.vtu"))
+    wings = sorted((out / "snapshots").glob("structure_*.vtu"))
+    assert len(particles) == len(wings) == 2 and (out / "structure.pvd").exists()
+    air = meshio.read(particles[-1])
+    omega = air.point_data["vorticity"]
+    np.testing.assert_allclose(air.point_data["vorticity_magnitude"], np.linalg.norm(omega, axis=1))
+    fluid = air.point_data["kind"] == 0
+    assert np.abs(omega[fluid]).max() > 1.0 and np.all(omega[~fluid] == 0.0)   # 1/s: the wing starts to swing
+    wing = meshio.read(wings[-1])
+    case = clapping(*SMALL_BOX)
+    with h5py.File(sorted((out / "snapshots").glob("snap_*.h5"))[-1]) as f:
+        t = float(f.attrs["time"])
+    want = drive_of(case.structure.flapping).positions(wing_mesh(case.structure.wing).X, t)
+    np.testing.assert_allclose(wing.points, want, rtol=0, atol=1e-9)
+    assert wing.cells_dict["triangle"].shape[1] == 3
+
+
+def test_dp_in_vacuo_is_refused_with_the_fix(tmp_path):
+    import subprocess
+
+    from psph.launch import psph_command
+
+    r = subprocess.run(psph_command("clapping-wing", "--dp", 0.01, "--set", "clapping.air=false", "--out",
+                                    tmp_path / "x", ranks=1), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "--dp: the clapping wing in vacuo" in r.stderr and "wing.element_size" in r.stderr
