@@ -31,7 +31,8 @@ SECTION = "clapping"
 AIR_DENSITY, AIR_VISCOSITY = 1.29, 1.48e-5   # kg/m^3, m^2/s: the reference study's air
 # [flapping] keys the clap's stroke sets (the stroke runs from the mirror plane)
 STROKE_KEYS = ("mean_angle_deg", "phase_deg", "stroke_axis", "pivot")
-# the wing's HHT-alpha: damps the modes above ~1 / (5 dt) (a few kHz at the fluid's step), not the flapping's
+# the FE wing's HHT-alpha: its damping grows as (omega dt)^3, on the modes near the fluid step's own frequency
+# (kHz), not the flapping's (README: the wing in the air)
 HHT_ALPHA = -0.3
 # the fluid sections the expansion writes: a case with [clapping] describes them through it
 DERIVED = ("domain", "fluid", "walls", "inlets", "outlets", "bodies", "coupling")
