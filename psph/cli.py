@@ -103,10 +103,10 @@ def _list_cases() -> int:
 def load(args):
     """The validated case and its TOML text (with command-line overrides applied)."""
     from psph.cases import find_case
-    from psph.cases.clapping import expand, is_clapping
+    from psph.cases.clapping import is_clapping
     from psph.config import apply_overrides, dump_toml, load_toml, parse_case
     from psph.errors import CaseError
-    from psph.solid.config import is_structure_case
+    from psph.solid.config import SolidCase, is_structure_case
 
     source, text = find_case(args.case)
     doc = load_toml(text, source)
@@ -122,7 +122,7 @@ def load(args):
         overrides.append(f"run.steps={args.steps}")
     doc = apply_overrides(doc, overrides)
     case = parse_case(doc)
-    if args.dp is not None and is_clapping(doc) and is_structure_case(expand(doc)):
+    if args.dp is not None and isinstance(case, SolidCase):   # only the clapping wing in vacuo gets here
         raise CaseError("--dp", "the clapping wing in vacuo (clapping.air = false) has no air, so no particle spacing",
                         "drop --dp, or refine the wing's mesh with --set wing.element_size=...")
     return case, dump_toml(doc)

@@ -294,6 +294,8 @@ class Case:
 
 SECTIONS = {"case": CaseInfo, "domain": Domain, "fluid": Fluid, "numerics": Numerics, "run": Run}
 LISTS = {"walls": Wall, "probes": Probe, "inlets": Inlet, "outlets": Outlet, "bodies": Body}
+
+
 def smoothing_length(dp: float, dim: int, coefh: float, h_rule: str) -> float:
     """h = coefh sqrt(dim) dp (h_rule sqrt_dim) or coefh dp (plain)."""
     return coefh * (math.sqrt(dim) if h_rule == "sqrt_dim" else 1.0) * dp

@@ -134,6 +134,11 @@ class Flapping:
     filter_harmonics: float = spec(5.0, minimum=0.5, doc="the force analysis' zero-phase low-pass cut-off, in "
                                                          "multiples of the frequency")
 
+    @property
+    def filter_cutoff(self) -> float:
+        """The force analysis' low-pass cut-off, Hz."""
+        return self.filter_harmonics * self.frequency
+
 
 @dataclass(frozen=True, kw_only=True)
 class SolidNumerics:

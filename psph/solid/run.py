@@ -169,7 +169,7 @@ class SolidRun:
         if self.root_forces:
             fl = self.case.flapping
             m.update(root_force_metrics(np.array(self.times), np.array(self.root_forces), fl.frequency,
-                                        fl.filter_harmonics * fl.frequency))
+                                        fl.filter_cutoff))
         return m
 
     def _summary(self, status, message, wall, steps, metrics) -> dict:
@@ -189,7 +189,7 @@ class SolidRun:
         if self.root_forces:
             fl = self.case.flapping
             plot_root_force(self.out / "root_force.png", np.array(self.times), np.array(self.root_forces),
-                            fl.frequency, fl.filter_harmonics * fl.frequency, self.case.case.name)
+                            fl.frequency, fl.filter_cutoff, self.case.case.name)
         from psph.io.pictures import pyplot
 
         plt = pyplot()

@@ -13,6 +13,7 @@ asserted (its experiment is not available as data).
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from psph.analysis.flapping import WindFrame, lift_coefficient, low_pass, mean_tip_speed, period_summary
@@ -35,7 +36,7 @@ class ClappingWingObserver(Observer):
 
         self.drive = drive_of(case.structure.flapping)
         self.frequency, self.amplitude = self.drive.frequency, self.drive.amplitude
-        self.cutoff = case.structure.flapping.filter_harmonics * self.frequency   # Hz, the low-pass filter's
+        self.cutoff = case.structure.flapping.filter_cutoff   # Hz
 
     def attach(self, structure):
         self.structure = structure
